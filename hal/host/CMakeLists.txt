@@ -1,0 +1,10 @@
+# hal_host: simulated devices for the host HAL. May use hal_api, platform, control.
+add_library(hal_host STATIC
+  src/scripted_joystick.cpp
+  src/replay_joystick.cpp
+  src/cr10_plant.cpp
+  src/sim_robot_link.cpp
+)
+target_include_directories(hal_host PUBLIC include)
+target_link_libraries(hal_host PUBLIC hal_api control PRIVATE platform)
+cr10_set_warnings(hal_host)

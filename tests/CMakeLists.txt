@@ -1,0 +1,23 @@
+# Test support: the project's own Catch2 main (with BENCHMARK enabled) and the allocation counter.
+add_library(test_main OBJECT support/test_main.cpp)
+target_link_libraries(test_main PUBLIC Catch2::Catch2)
+
+add_library(alloc_counter STATIC support/alloc_counter.cpp)
+target_include_directories(alloc_counter PUBLIC support)
+# Wrap the C allocator too, so Eigen's aligned malloc and any malloc in the tick are counted.
+target_link_options(alloc_counter INTERFACE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc)
+
+# cr10_test(<name> SOURCES ... LIBS ...): one Catch2 executable, each TEST_CASE a CTest test.
+# Tests tagged [.] (timing, benchmarks) are hidden and not registered.
+function(cr10_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES} $<TARGET_OBJECTS:test_main>)
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${T_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/support)
+  target_compile_definitions(${name} PRIVATE CR10_SOURCE_DIR="${CR10_SOURCE_DIR}")
+  cr10_set_warnings(${name})
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(unit)
+add_subdirectory(functional)

@@ -1,0 +1,1 @@
+# Functional tests: the whole core on the host HAL.

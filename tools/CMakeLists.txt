@@ -1,0 +1,16 @@
+# Analysis library and tools. Tools may use firmware_core, hal_host, platform, control; never a main.
+add_library(analysis STATIC
+  analysis/src/beta.cpp
+)
+target_include_directories(analysis PUBLIC analysis/include)
+target_link_libraries(analysis PUBLIC Eigen3::Eigen)
+cr10_set_warnings(analysis)
+
+# cr10_tool(<name> SOURCES ... LIBS ...): a command-line tool landing in build/bin/<name>.
+function(cr10_tool name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS})
+  target_compile_definitions(${name} PRIVATE CR10_SOURCE_DIR="${CR10_SOURCE_DIR}")
+  cr10_set_warnings(${name})
+endfunction()
