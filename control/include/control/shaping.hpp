@@ -1,0 +1,149 @@
+#pragma once
+// Velocity shaping: operator joystick velocity V -> shaped velocity command (DESIGN.md section 3).
+//
+// Units: V is in joystick units per second ("units/s"; full stick on one axis = 1). Integrating V
+// over time gives the operator's path in "units", so curvatures are in 1/unit and heading rates in
+// rad/s. The caller scales the result to m/s (V_d = K_v * V_h) and caps it again in task space.
+//
+// Real-time safety: Shaper::step() and everything it calls are allocation-free, exception-free,
+// lock-free, read no clock (dt is an argument) and reject NaN/Inf. Implemented for float and double
+// (explicit instantiations in shaping.cpp).
+#include <cstdint>
+#include <string_view>
+
+namespace cr10::control {
+
+//! Shaping law selector. kDirect: traditional teleoperation; kPaper: the published law;
+//! kHumanized: the law on the executed path (beta = -1/3), the default.
+enum class ShapingMode : std::uint8_t { kDirect, kPaper, kHumanized };
+
+//! Name of a mode: "direct", "paper", "humanized". Never null.
+[[nodiscard]] const char* to_string(ShapingMode mode) noexcept;
+
+//! Parses "direct", "paper" or "humanized" (exact, lower case) into out.
+//! @return true on success; on failure out is left unchanged.
+[[nodiscard]] bool parse_shaping_mode(std::string_view text, ShapingMode& out) noexcept;
+
+//! Bits of ShapingOutput::flags: which guard acted on this sample.
+enum ShapingFlag : std::uint32_t {
+  kShapeDeadband = 1u << 0,          //!< |V| below deadband: zero output, state reset
+  kShapeCurvatureClamped = 1u << 1,  //!< curvature estimate clamped to [curvature_min, _max]
+  kShapeGainClamped = 1u << 2,       //!< gain clamped to [gain_min, gain_max]
+  kShapeSpeedCapped = 1u << 3,       //!< output speed capped at speed_max
+  kShapeGainRateLimited = 1u << 4,   //!< gain change limited by gain_rate_max
+  kShapeInputRejected = 1u << 5,     //!< NaN/Inf/out-of-range V or non-finite dt: zero, fault
+  kShapeDtClamped = 1u << 6,         //!< dt outside [dt_min_s, dt_max_s], clamped
+};
+
+//! Parameters of the shaper. Defaults are the product defaults; ranges are checked by validate().
+//!
+//! Choice of curvature_ref (C_ref, where the gain is 1): the reference stroke is the bundled
+//! constant-speed ellipse (semi-axes 0.4 x 0.2 units, 3 s per loop, so 0.646 units/s). In
+//! humanized mode with a steady operator speed the gain is (C/C_ref)^(-1/2), so the mean output
+//! speed equals the operator's when C_ref = (mean over arc length of C^(-1/2))^(-2); for that
+//! ellipse this is 2.27 1/unit (simulated with all
+//! guards: mean speed 1.002 x direct). Holding the mean speed holds the completion time: the
+//! executed path keeps the operator's heading over time, so it is traversed in the same time at the
+//! same mean speed. Strokes that are much tighter (larger C) run slower and wider ones faster, in
+//! proportion (C_typical/C_ref)^(-1/2), as human strokes do; tune C_ref per application if needed.
+//! Paper mode uses the same C_ref as a normaliser (see Shaper).
+template <typename T>
+struct ShapingParams {
+  ShapingMode mode = ShapingMode::kHumanized;  //!< law selector
+  //! EMA factor of the acceleration estimate, (0, 1]; per sample (0.15 at 4 ms is a 23 ms lag).
+  T alpha = T(0.15);
+  //! |V| below this gives zero output and resets the state [units/s], (0, 1).
+  T deadband = T(0.02);
+  //! Clamp of the curvature estimate [1/unit], 0 < min < ref < max. min bounds the gain on
+  //! straight strokes and at inflections, max bounds it in cusps and reversals.
+  T curvature_min = T(0.05);
+  T curvature_max = T(1000);
+  //! C_ref: curvature at which the gain is 1 [1/unit], inside [curvature_min, curvature_max].
+  T curvature_ref = T(2.27);
+  //! Clamp of the gain g = |V_out|/|V| [-], 0 < gain_min <= 1 <= gain_max <= 10.
+  T gain_min = T(0.25);
+  T gain_max = T(2.5);
+  //! Maximum |dg/dt| [1/s], > 0. A released stick is never delayed by it (zero input -> zero).
+  T gain_rate_max = T(25);
+  //! Output speed cap [units/s], > 0.
+  T speed_max = T(2);
+  //! Time constant of the operator speed level s_bar [s], [0, 10]; 0 -> s_bar = |V|.
+  T tau_k_s = T(1);
+  //! dt guard [s], 0 < dt_min_s < dt_max_s <= 1; dt outside is clamped (flag kShapeDtClamped).
+  T dt_min_s = T(0.0005);
+  T dt_max_s = T(0.05);
+  //! |vx| or |vy| beyond this is rejected [units/s], (0, 100].
+  T input_limit = T(1.5);
+
+  //! Checks every field. @return nullptr if valid, else a static string naming the field.
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+//! The product defaults (same as a default-constructed ShapingParams).
+template <typename T>
+[[nodiscard]] ShapingParams<T> default_shaping_params() noexcept {
+  return ShapingParams<T>{};
+}
+
+//! Result of one shaping step.
+template <typename T>
+struct ShapingOutput {
+  T vx;                 //!< shaped command [units/s]
+  T vy;                 //!< shaped command [units/s]
+  T curvature;          //!< curvature estimate used by the law, after clamping [1/unit]; 0 if none
+  T gain;               //!< |V_out|/|V| applied on this sample [-]; 0 when the output is zero
+  std::uint32_t flags;  //!< ShapingFlag bits
+};
+
+//! Stateful shaper, one per operator input stream.
+//!
+//! Per step: a = (V - V_prev)/dt (dt guarded), a_hat = alpha*a + (1-alpha)*a_hat,
+//! w_hat = |V x a_hat|/|V|^2 (heading rate), C_hat = w_hat/|V|. Then, by mode:
+//!  - direct:    g = 1.
+//!  - paper:     g = (C/C_ref)^(-1/3), C = clamp(C_hat): the published v_h = |V|*C^(-1/3), whose
+//!               constant factor C_ref^(1/3) is part of the published K_v; normalising by C_ref
+//!               keeps g near 1 and leaves the exponent as published (beta = -1/4 executed).
+//!  - humanized: v_out = s_bar*(w_hat/(s_bar*C_ref))^(-1/2), i.e. g = (s_bar/|V|)*(C/C_ref)^(-1/2)
+//!               with C = clamp(w_hat/s_bar) and s_bar a first-order low-pass of |V| (tau_k_s).
+//! g is clamped to [gain_min, gain_max], rate limited, and V_out = g*V (direction of V) is capped
+//! at speed_max. After a reset g restarts from 1: the first sample passes V unchanged, the first
+//! finite difference seeds the EMA, and g then moves at the gain rate, so a restart cannot jump.
+template <typename T>
+class Shaper {
+ public:
+  //! @param p valid parameters (check with validate() first; invalid ones give zero output).
+  explicit Shaper(const ShapingParams<T>& p) noexcept;
+
+  //! Replaces the parameters, keeping the state; call between ticks. Invalid p are ignored.
+  //! @return true if p was valid and applied.
+  bool set_params(const ShapingParams<T>& p) noexcept;
+
+  //! Forgets the history (as after a deadband sample).
+  void reset() noexcept;
+
+  //! One sample. @param vx, vy operator velocity [units/s]; @param dt_s time since the previous
+  //! sample [s]. @return the shaped command; finite and bounded by speed_max for any input.
+  [[nodiscard]] ShapingOutput<T> step(T vx, T vy, T dt_s) noexcept;
+
+  //! Current parameters.
+  [[nodiscard]] const ShapingParams<T>& params() const noexcept { return params_; }
+
+ private:
+  ShapingParams<T> params_;
+  bool params_valid_ = false;
+  bool has_prev_ = false;  //!< V_prev valid (false after a reset)
+  bool seeded_ = false;    //!< EMA holds at least one finite difference
+  T prev_vx_ = T(0);
+  T prev_vy_ = T(0);
+  T acc_x_ = T(0);  //!< EMA acceleration [units/s^2]
+  T acc_y_ = T(0);
+  T speed_level_ = T(0);  //!< s_bar [units/s]
+  T gain_ = T(1);         //!< rate-limited gain state [-]
+};
+
+extern template struct ShapingParams<double>;
+extern template struct ShapingParams<float>;
+extern template class Shaper<double>;
+extern template class Shaper<float>;
+
+}  // namespace cr10::control
