@@ -2,5 +2,6 @@
 add_library(hal_api INTERFACE)
 target_include_directories(hal_api INTERFACE include)
 
+add_subdirectory(codec)
 add_subdirectory(host)
 add_subdirectory(linux)

@@ -1,0 +1,7 @@
+# hal_codec: pure protocol and input codecs (no I/O), shared by the Linux backends and the host HAL.
+add_library(hal_codec STATIC
+  src/gamepad_decoder.cpp
+)
+target_include_directories(hal_codec PUBLIC include)
+target_link_libraries(hal_codec PUBLIC hal_api)
+cr10_set_warnings(hal_codec)
