@@ -21,3 +21,4 @@ endfunction()
 
 add_subdirectory(unit)
 add_subdirectory(functional)
+add_subdirectory(timing)
