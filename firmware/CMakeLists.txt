@@ -5,3 +5,5 @@ add_library(firmware_core STATIC
 target_include_directories(firmware_core PUBLIC core/include)
 target_link_libraries(firmware_core PUBLIC control hal_api platform)
 cr10_set_warnings(firmware_core)
+
+add_subdirectory(config)

@@ -1,0 +1,8 @@
+# firmware_config: YAML configuration loading (the only user of yaml-cpp). Uses control.
+add_library(firmware_config STATIC
+  src/yaml_reader.cpp
+  src/model_config.cpp
+)
+target_include_directories(firmware_config PUBLIC include)
+target_link_libraries(firmware_config PUBLIC yaml-cpp control)
+cr10_set_warnings(firmware_config)

@@ -1,0 +1,2 @@
+# Unit tests of the firmware libraries.
+cr10_test(test_model_config SOURCES test_model_config.cpp LIBS firmware_config)
