@@ -1,6 +1,9 @@
 # Analysis library and tools. Tools may use firmware_core, hal_host, platform, control; never a main.
 add_library(analysis STATIC
   analysis/src/beta.cpp
+  analysis/src/csv.cpp
+  analysis/src/reference_inputs.cpp
+  analysis/src/savitzky_golay.cpp
 )
 target_include_directories(analysis PUBLIC analysis/include)
 target_link_libraries(analysis PUBLIC Eigen3::Eigen)
