@@ -17,3 +17,5 @@ function(cr10_tool name)
   target_compile_definitions(${name} PRIVATE CR10_SOURCE_DIR="${CR10_SOURCE_DIR}")
   cr10_set_warnings(${name})
 endfunction()
+
+cr10_tool(cr10-shape SOURCES cr10_shape/main.cpp LIBS control analysis CLI11::CLI11)

@@ -1,2 +1,8 @@
 # Unit tests of analysis.
 cr10_test(test_analysis SOURCES test_beta.cpp test_csv.cpp LIBS analysis)
+# The shaping law judged on the executed path (control + the beta estimator).
+cr10_test(test_shaping_beta SOURCES test_shaping_beta.cpp LIBS control analysis)
+# cr10-shape command line, run as a process.
+cr10_test(test_cr10_shape_cli SOURCES test_cr10_shape_cli.cpp LIBS analysis)
+add_dependencies(test_cr10_shape_cli cr10-shape)
+target_compile_definitions(test_cr10_shape_cli PRIVATE CR10_SHAPE_BIN="$<TARGET_FILE:cr10-shape>")
