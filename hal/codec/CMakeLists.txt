@@ -1,5 +1,9 @@
 # hal_codec: pure protocol and input codecs (no I/O), shared by the Linux backends and the host HAL.
 add_library(hal_codec STATIC
+  src/dobot_command.cpp
+  src/dobot_reply.cpp
+  src/dobot_request.cpp
+  src/dobot_frame.cpp
   src/gamepad_decoder.cpp
 )
 target_include_directories(hal_codec PUBLIC include)
