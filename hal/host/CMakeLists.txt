@@ -4,7 +4,8 @@ add_library(hal_host STATIC
   src/replay_joystick.cpp
   src/cr10_plant.cpp
   src/sim_robot_link.cpp
+  src/dobot_controller_sim.cpp
 )
 target_include_directories(hal_host PUBLIC include)
-target_link_libraries(hal_host PUBLIC hal_api control PRIVATE platform)
+target_link_libraries(hal_host PUBLIC hal_api hal_codec control PRIVATE platform)
 cr10_set_warnings(hal_host)

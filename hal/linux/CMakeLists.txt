@@ -1,7 +1,7 @@
 # hal_linux: Linux device backends. May use hal_api, platform, libevdev, kernel headers.
 add_library(hal_linux STATIC
-  src/placeholder.cpp
+  src/dobot_tcp_link.cpp
 )
 target_include_directories(hal_linux PUBLIC include)
-target_link_libraries(hal_linux PUBLIC hal_api PRIVATE platform PkgConfig::LIBEVDEV Threads::Threads)
+target_link_libraries(hal_linux PUBLIC hal_api hal_codec PRIVATE platform PkgConfig::LIBEVDEV Threads::Threads)
 cr10_set_warnings(hal_linux)

@@ -1,0 +1,158 @@
+#pragma once
+// DobotTcpLink: RobotLink over the Dobot TCP/IP remote-control protocol (dialects V3 and V4).
+//
+// Ports (Dobot TCP/IP Remote Control Interface Guide V3 2024-01-05, V4.5.1 2024-08-15):
+// 29999 dashboard (V4: also motion), 30003 motion (V3 only), 30004 feedback, one 1440-byte
+// frame every 8 ms. ServoJ is streamed in degrees with `t` equal to its send period.
+//
+// Threads: one I/O thread (poll loop on non-blocking sockets with TCP_NODELAY) receives feedback,
+// frames replies, sends ServoJ and reconnects with backoff. read() and write() only touch
+// wait-free slots (platform Seqlock) and atomics. A link fault latches: read() and write() report
+// kDisconnected/kFault until activate() succeeds again.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "hal/robot_link.hpp"
+#include "hal_codec/dobot_command.hpp"
+#include "hal_codec/dobot_frame.hpp"
+
+namespace cr10::hal {
+
+//! Configuration of a DobotTcpLink. Validated by validate() (called by init()).
+struct DobotLinkConfig {
+  using Dialect = dobot::Dialect;
+  static constexpr Dialect kV3 = Dialect::kV3;
+  static constexpr Dialect kV4 = Dialect::kV4;
+
+  std::string host = "192.168.5.1";  //!< controller address (LAN1 default)
+  int dashboard_port = 29999;        //!< dashboard (V4: dashboard and motion)
+  int motion_port = 30003;           //!< motion commands, V3 only
+  int feedback_port = 30004;         //!< 8 ms feedback frames
+  Dialect dialect = Dialect::kV4;
+  int servo_every_n_ticks = 1;     //!< send a ServoJ every N ticks, [1, 100]
+  double tick_period_s = 0.008;    //!< the control tick period [s], [0.001, 0.05]
+  double servo_gain = 500.0;       //!< ServoJ `gain`, [200, 1000]
+  double servo_lookahead = 50.0;   //!< ServoJ `lookahead_time` (V3) / `aheadtime` (V4), [20, 100]
+  double connect_timeout_s = 2.0;  //!< per-socket connect timeout [s], (0, 60]
+  double command_timeout_s = 1.0;  //!< per dashboard request reply timeout [s], (0, 60]
+  double enable_timeout_s = 5.0;   //!< wait for RobotMode ENABLE after EnableRobot() [s]
+  double feedback_stale_s = 0.1;   //!< feedback older than this is a link fault [s], [0.016, 5]
+  double reconnect_backoff_min_s = 0.1;  //!< first reconnect delay [s]
+  double reconnect_backoff_max_s = 2.0;  //!< reconnect delay cap (doubles up to it) [s]
+  double io_poll_interval_s = 0.001;     //!< I/O thread poll timeout [s], [0.0001, 0.01]
+  double enable_load_kg = -1.0;          //!< EnableRobot(load) if >= 0, else EnableRobot() [kg]
+};
+
+//! Checks every field's range. Returns false with "key: reason" in `error`.
+bool validate(const DobotLinkConfig& cfg, std::string& error);
+
+//! The ServoJ `t` the link sends: servo_every_n_ticks * tick_period_s [s].
+[[nodiscard]] double servo_period_s(const DobotLinkConfig& cfg) noexcept;
+
+//! Parses "tcp:HOST", "tcp:HOST:v3" or "tcp:HOST:v4" into cfg.host and cfg.dialect (other fields
+//! unchanged). Returns false with a message in `error` on a malformed spec.
+bool parse_link_spec(std::string_view spec, DobotLinkConfig& cfg, std::string& error);
+
+//! Counters of a link; monotonic since construction. Read from any thread.
+struct DobotLinkStats {
+  std::uint64_t frames = 0;               //!< feedback frames decoded
+  std::uint64_t resyncs = 0;              //!< feedback stream alignment losses
+  std::uint64_t dropped_bytes = 0;        //!< feedback bytes dropped while resynchronising
+  std::uint64_t servo_sent = 0;           //!< ServoJ commands sent
+  std::uint64_t servo_stale_dropped = 0;  //!< commands not sent because older than one send period
+  std::uint64_t servo_rejected = 0;       //!< ServoJ replies with a non-zero ErrorID
+  std::uint64_t replies = 0;              //!< replies framed (all ports)
+  std::uint64_t unmatched_replies = 0;    //!< replies nobody waited for (late, after a timeout)
+  std::uint64_t reply_overflows = 0;      //!< overlong replies dropped
+  std::uint64_t connects = 0;             //!< successful connections (init and reconnects)
+  std::uint64_t connect_failures = 0;     //!< failed connection attempts
+  std::uint64_t link_faults = 0;          //!< faults latched
+};
+
+//! Why the link latched a fault.
+enum class LinkFault : std::uint8_t {
+  kNone = 0,
+  kConnectionLost,  //!< a socket closed or failed
+  kFeedbackStale,   //!< no feedback frame for feedback_stale_s
+  kServoRejected,   //!< the controller answered a ServoJ with an error
+  kRobotError,      //!< the robot reported an alarm / error / collision mode while armed
+  kBadCommand,      //!< write() got a non-finite joint target
+  kNotTcpMode,      //!< `Control Mode Is Not Tcp` while streaming
+};
+
+//! Short name of a fault ("connection-lost", ...).
+[[nodiscard]] const char* to_string(LinkFault f) noexcept;
+
+//! RobotLink to a CR10 controller (or DobotControllerSim) over TCP/IP.
+class DobotTcpLink final : public RobotLink {
+ public:
+  //! Stores the configuration; no I/O.
+  explicit DobotTcpLink(DobotLinkConfig cfg);
+  ~DobotTcpLink() override;
+  DobotTcpLink(const DobotTcpLink&) = delete;
+  DobotTcpLink& operator=(const DobotTcpLink&) = delete;
+
+  //! Validates the configuration, connects all sockets (each within connect_timeout_s) and
+  //! starts the I/O thread. Main thread. Returns false with a message on failure.
+  [[nodiscard]] bool init(std::string& error) override;
+
+  //! Waits for the connection (reconnecting if needed), sends ClearError() and EnableRobot(),
+  //! waits until RobotMode() is ENABLE (5) or RUNNING (7) within enable_timeout_s and a fresh
+  //! feedback frame arrived, then clears a latched fault and arms ServoJ streaming. Main thread,
+  //! blocking. Returns false with a message ("... Control Mode Is Not Tcp ...", error code and
+  //! meaning, timeout) on failure.
+  [[nodiscard]] bool activate(std::string& error) override;
+
+  //! Latest feedback (SI units; q from QActual, qd from QDActual, tau from MActual). Tick thread.
+  //! kNoData before the first frame, kNotReady when the robot is not enabled, kDisconnected /
+  //! kFault after a latched link / robot fault or when the newest frame is older than
+  //! feedback_stale_s at `now_ns` (CLOCK_MONOTONIC [ns]). Wait-free, no allocation.
+  [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
+
+  //! Publishes the tick's command to the I/O thread (wait-free slot). cmd.tick_time_ns must be
+  //! CLOCK_MONOTONIC [ns]: the I/O thread sends it only if newer than the last one sent, at
+  //! least (N - 1/2) ticks after it, and not older than one send period. sent_time_ns =
+  //! cmd.tick_time_ns (queued). kNotReady before activate(), kFault/kDisconnected after a fault.
+  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
+                                   std::int64_t& sent_time_ns) noexcept override;
+
+  //! Stops streaming and sends DisableRobot() (best effort). Idempotent. Main thread.
+  void deactivate() noexcept override;
+
+  //! "tcp:HOST (V3)" or "tcp:HOST (V4)".
+  [[nodiscard]] const char* name() const noexcept override;
+
+  //! Stops the I/O thread and closes the sockets. Idempotent; also done by the destructor.
+  void shutdown() noexcept;
+
+  //! Sends one dashboard request `command` (e.g. "RobotMode()") and waits for its reply (framed,
+  //! without ';') up to command_timeout_s. Main thread, blocking. Returns false with a message on
+  //! timeout or when not connected.
+  bool request(std::string_view command, std::string& reply, std::string& error);
+
+  //! Counters. Any thread.
+  [[nodiscard]] DobotLinkStats stats() const noexcept;
+
+  //! The latched fault (kNone when healthy). Any thread.
+  [[nodiscard]] LinkFault fault() const noexcept;
+
+  //! A message describing the last fault or connection error (empty if none). Main thread.
+  [[nodiscard]] std::string last_error() const;
+
+  //! Copies the newest decoded feedback frame (protocol units). False before the first frame.
+  bool latest_frame(dobot::FeedbackFrame& out) const noexcept;
+
+  //! True while all sockets are connected. Any thread.
+  [[nodiscard]] bool connected() const noexcept;
+
+  [[nodiscard]] const DobotLinkConfig& config() const noexcept;
+
+ private:
+  bool activate_once(std::string& error);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cr10::hal
