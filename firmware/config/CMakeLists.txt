@@ -2,7 +2,10 @@
 add_library(firmware_config STATIC
   src/yaml_reader.cpp
   src/model_config.cpp
+  src/gamepad_config.cpp
 )
 target_include_directories(firmware_config PUBLIC include)
 target_link_libraries(firmware_config PUBLIC yaml-cpp control)
+# The gamepad mapping section reads into hal::GamepadMapping.
+target_link_libraries(firmware_config PUBLIC hal_codec)
 cr10_set_warnings(firmware_config)

@@ -2,6 +2,7 @@
 add_library(hal_host STATIC
   src/scripted_joystick.cpp
   src/replay_joystick.cpp
+  src/evemu_joystick.cpp
   src/cr10_plant.cpp
   src/sim_robot_link.cpp
   src/dobot_controller_sim.cpp

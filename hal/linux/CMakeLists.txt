@@ -1,5 +1,7 @@
 # hal_linux: Linux device backends. May use hal_api, platform, libevdev, kernel headers.
 add_library(hal_linux STATIC
+  src/evdev_joystick.cpp
+  src/input_devices.cpp
   src/dobot_tcp_link.cpp
 )
 target_include_directories(hal_linux PUBLIC include)

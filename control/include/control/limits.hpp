@@ -1,0 +1,107 @@
+#pragma once
+// Joint-space limiter of the tick (speed, acceleration, jerk, position with braking distance),
+// the controlled stop, and the TCP workspace box.
+//
+// Priorities when constraints conflict: position and speed limits always hold; then the
+// acceleration limit (violated only when the state handed to reset() cannot brake in time); the
+// jerk limit is soft and gives way to all three. So a joint may see a jerk step when it must
+// brake for a position limit or stop, but it never passes a limit.
+//
+// Real-time safety: everything here is allocation-free, exception-free and lock-free after
+// construction.
+#include <cstdint>
+
+#include "control/cr10_model.hpp"
+#include "control/types.hpp"
+
+namespace cr10::control {
+
+//! Bits of the mask returned by JointLimiter::step/step_stop and limit_to_workspace: which
+//! limits shaped the command this tick.
+enum LimitFlag : std::uint32_t {
+  kLimitJointSpeed = 1U << 0,     //!< the q̇ vector was scaled to the joint speed limits
+  kLimitAccel = 1U << 1,          //!< the change of q̇ was limited (or the limit was exceeded)
+  kLimitJerk = 1U << 2,           //!< the change of q̈ was limited (or exceeded for safety)
+  kLimitPosition = 1U << 3,       //!< a joint was slowed by its braking-distance envelope
+  kLimitWorkspace = 1U << 4,      //!< the TCP velocity was limited at a workspace face
+  kLimitInputRejected = 1U << 5,  //!< non-finite or out-of-range input; zero command used
+};
+
+//! Axis-aligned TCP workspace box in the base frame.
+struct WorkspaceBox {
+  Vec3 min_m = Vec3::Constant(-1.0);  //!< lower corner [m]
+  Vec3 max_m = Vec3::Constant(1.0);   //!< upper corner [m]
+  double margin_m = 0.02;             //!< pad: the TCP brakes to stop this far inside each face [m]
+
+  //! Checks finiteness, min < max on every axis and 0 <= margin < half the smallest side.
+  //! Returns nullptr or a static reason. Not for the tick.
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+//! Stateful per-tick joint limiter. Holds the commanded joint state (q, q̇, q̈), integrates it.
+class JointLimiter {
+ public:
+  //! Largest accepted tick period [s]; a larger or non-positive dt is rejected.
+  static constexpr double kMaxDt_s = 0.1;
+  //! Speed below which every joint counts as stopped [rad/s].
+  static constexpr double kStoppedSpeed_radps = 1e-6;
+
+  //! Takes a copy of the limits. Joints with a non-positive speed, acceleration or jerk limit
+  //! never move. The state starts at q = 0, q̇ = 0; call reset() before use.
+  explicit JointLimiter(const JointLimits& limits) noexcept;
+
+  //! Sets the commanded state (e.g. to the measured joints on enable). q̇ is clamped to the speed
+  //! limits, q̈ is zeroed. A q outside its limits is kept (no jump); that joint may then only
+  //! move back inside. A non-finite entry is replaced by 0 (q̇) or left unchanged (q).
+  //! @param q_cmd_rad commanded joints [rad]; @param qd_cmd_radps commanded speeds [rad/s].
+  void reset(const Vec6& q_cmd_rad, const Vec6& qd_cmd_radps = Vec6::Zero()) noexcept;
+
+  //! One tick: desired joint speed in, limited speed applied and integrated, q_cmd += q̇·dt.
+  //! Order: uniform scaling to the speed limits (direction kept); uniform scaling of the speed
+  //! change to the acceleration limits (direction of the change kept); per joint, the jerk
+  //! limit (soft) and the braking envelope |q̇| <= -a·dt + sqrt((a·dt)² + 2·a·d) toward each
+  //! position limit at distance d (hard; moving away is always allowed).
+  //! A non-finite q̇ entry makes the whole desired q̇ zero (flag kLimitInputRejected); a
+  //! non-finite or out-of-range dt changes nothing and returns kLimitInputRejected.
+  //! @param qd_desired_radps [rad/s]; @param dt_s tick period, (0, kMaxDt_s] [s].
+  //! @return LimitFlag mask.
+  [[nodiscard]] std::uint32_t step(const Vec6& qd_desired_radps, double dt_s) noexcept;
+
+  //! Controlled stop tick: scales the commanded q̇ down along its current direction (the joint
+  //! path is kept) with the path deceleration ramped by the jerk limit up to the acceleration
+  //! limit and eased out near zero; never speeds up; position limits still hold (a joint that
+  //! must brake harder leaves the path). @param dt_s as step(). @return LimitFlag mask.
+  [[nodiscard]] std::uint32_t step_stop(double dt_s) noexcept;
+
+  //! Commanded joint positions [rad].
+  [[nodiscard]] const Vec6& q_cmd_rad() const noexcept { return q_; }
+  //! Commanded joint speeds of the last tick [rad/s].
+  [[nodiscard]] const Vec6& qd_cmd_radps() const noexcept { return qd_; }
+  //! Commanded joint accelerations of the last tick, (q̇ - q̇_prev)/dt [rad/s²].
+  [[nodiscard]] const Vec6& qdd_cmd_radps2() const noexcept { return qdd_; }
+  //! True when every |q̇| < kStoppedSpeed_radps.
+  [[nodiscard]] bool stopped() const noexcept;
+  //! The limits in use.
+  [[nodiscard]] const JointLimits& limits() const noexcept { return limits_; }
+
+ private:
+  // Clamps v_des per joint into the admissible interval; updates the state. Returns flags.
+  std::uint32_t apply(const Vec6& v_des, double dt_s, bool use_jerk) noexcept;
+
+  JointLimits limits_;
+  Vec6 q_ = Vec6::Zero();
+  Vec6 qd_ = Vec6::Zero();
+  Vec6 qdd_ = Vec6::Zero();
+};
+
+//! Workspace box on a Cartesian velocity command, applied before IK. For each axis, the velocity
+//! component toward a face is limited to sqrt(2·a_max·max(d - margin, 0)), d the distance of p to
+//! that face, so the TCP brakes to a stop margin_m inside the face; the component back into the
+//! box is never limited. A non-finite p or v, an invalid box or a_max <= 0 zeroes v and returns
+//! kLimitInputRejected. @param p_m commanded TCP position, base frame [m]; @param v_mps TCP
+//! velocity, modified in place [m/s]; @param a_max_mps2 braking deceleration [m/s²].
+//! @return LimitFlag mask (kLimitWorkspace if v was changed). RT-safe.
+[[nodiscard]] std::uint32_t limit_to_workspace(const Vec3& p_m, Vec3& v_mps,
+                                               const WorkspaceBox& box, double a_max_mps2) noexcept;
+
+}  // namespace cr10::control

@@ -1,0 +1,348 @@
+// Joint limiter (speed, acceleration, jerk, position braking), controlled stop, workspace box.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "control/cr10_model.hpp"
+#include "control/limits.hpp"
+
+namespace {
+
+using cr10::control::JointLimiter;
+using cr10::control::JointLimits;
+using cr10::control::kJoints;
+using cr10::control::kLimitAccel;
+using cr10::control::kLimitInputRejected;
+using cr10::control::kLimitJointSpeed;
+using cr10::control::kLimitPosition;
+using cr10::control::kLimitWorkspace;
+using cr10::control::limit_to_workspace;
+using cr10::control::Vec3;
+using cr10::control::Vec6;
+using cr10::control::WorkspaceBox;
+
+constexpr double kDt = 0.008;
+constexpr double kSlack = 1e-9;
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+
+// Distinct limits per joint so that a mixed-up index shows.
+JointLimits test_limits() {
+  JointLimits l;
+  l.q_min_rad << -3.14, -2.0, -2.861, -1.0, -3.14, -0.5;
+  l.q_max_rad << 3.14, 1.5, 2.861, 2.0, 3.14, 0.5;
+  l.qd_max_radps << 1.0, 0.8, 1.2, 1.5, 1.5, 2.0;
+  l.qdd_max_radps2 << 2.0, 1.5, 2.5, 4.0, 4.0, 6.0;
+  l.qddd_max_radps3 << 20.0, 15.0, 25.0, 40.0, 40.0, 60.0;
+  return l;
+}
+
+// The same rates with position limits far away, for the free-space cases.
+JointLimits free_limits() {
+  JointLimits l = test_limits();
+  l.q_min_rad = Vec6::Constant(-100.0);
+  l.q_max_rad = Vec6::Constant(100.0);
+  return l;
+}
+
+struct Checker {
+  const JointLimits& l;
+  Vec6 q_prev;
+  Vec6 qd_prev;
+  int violations = 0;
+
+  void check(const JointLimiter& lim, double dt) {
+    for (int i = 0; i < kJoints; ++i) {
+      const double q = lim.q_cmd_rad()(i);
+      const double qd = lim.qd_cmd_radps()(i);
+      const double qdd = (qd - qd_prev(i)) / dt;
+      const bool bad = !std::isfinite(q) || q > l.q_max_rad(i) + kSlack ||
+                       q < l.q_min_rad(i) - kSlack || std::abs(qd) > l.qd_max_radps(i) + kSlack ||
+                       std::abs(qdd) > l.qdd_max_radps2(i) + kSlack ||
+                       std::abs(lim.qdd_cmd_radps2()(i)) > l.qdd_max_radps2(i) + kSlack ||
+                       std::abs(q - q_prev(i) - qd * dt) > 1e-12;
+      if (bad) {
+        ++violations;
+        if (violations < 5) {
+          UNSCOPED_INFO("joint " << i << " q " << q << " qd " << qd << " qdd " << qdd);
+        }
+      }
+    }
+    q_prev = lim.q_cmd_rad();
+    qd_prev = lim.qd_cmd_radps();
+  }
+};
+
+}  // namespace
+
+TEST_CASE("random command sequences never exceed position, speed or acceleration limits",
+          "[limits][property]") {
+  const JointLimits l = test_limits();
+  std::mt19937_64 rng(0xC0FFEEULL);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::uniform_real_distribution<double> usym(-1.0, 1.0);
+  JointLimiter lim(l);
+  int violations = 0;
+  long ticks = 0;
+  constexpr int kSequences = 100000;
+  for (int seq = 0; seq < kSequences; ++seq) {
+    // Start near a limit (or anywhere), at rest or at a speed that can still brake.
+    Vec6 q0;
+    for (int i = 0; i < kJoints; ++i) {
+      const double span = l.q_max_rad(i) - l.q_min_rad(i);
+      const double r = u01(rng);
+      if (r < 0.4) {
+        q0(i) = l.q_max_rad(i) - 0.05 * span * u01(rng);
+      } else if (r < 0.8) {
+        q0(i) = l.q_min_rad(i) + 0.05 * span * u01(rng);
+      } else {
+        q0(i) = l.q_min_rad(i) + span * u01(rng);
+      }
+    }
+    lim.reset(q0);
+    const double dt = u01(rng) < 0.5 ? kDt : 0.001 + 0.03 * u01(rng);
+    Checker c{l, q0, Vec6::Zero()};
+    const int n = 5 + static_cast<int>(40 * u01(rng));
+    for (int k = 0; k < n; ++k) {
+      Vec6 qd;
+      const double kind = u01(rng);
+      for (int i = 0; i < kJoints; ++i) {
+        qd(i) = usym(rng) * (kind < 0.3 ? 1e6 : (kind < 0.6 ? 3.0 : 0.5));
+      }
+      if (u01(rng) < 0.02) {
+        qd(static_cast<int>(u01(rng) * 5.99)) = kNan;
+      }
+      if (u01(rng) < 0.1) {
+        (void)lim.step_stop(dt);
+      } else {
+        (void)lim.step(qd, dt);
+      }
+      c.check(lim, dt);
+      ++ticks;
+    }
+    violations += c.violations;
+  }
+  CHECK(violations == 0);
+  CHECK(ticks > 1000000);
+}
+
+TEST_CASE("from full speed toward a limit the joint stops before it", "[limits]") {
+  const JointLimits l = test_limits();
+  for (int i = 0; i < kJoints; ++i) {
+    for (const double dir : {1.0, -1.0}) {
+      INFO("joint " << i << " direction " << dir);
+      JointLimiter lim(l);
+      // Start at the opposite limit so that even the short joint 5 gets up to speed.
+      Vec6 q0 = 0.5 * (l.q_min_rad + l.q_max_rad);
+      q0(i) = dir > 0 ? l.q_min_rad(i) : l.q_max_rad(i);
+      lim.reset(q0);
+      Vec6 qd = Vec6::Zero();
+      qd(i) = dir * 10.0 * l.qd_max_radps(i);
+      const double limit = dir > 0 ? l.q_max_rad(i) : l.q_min_rad(i);
+      double peak = 0.0;
+      bool arrived = false;
+      int k = 0;
+      for (; k < 5000 && !arrived; ++k) {
+        (void)lim.step(qd, kDt);
+        peak = std::max(peak, std::abs(lim.qd_cmd_radps()(i)));
+        REQUIRE(dir * (lim.q_cmd_rad()(i) - limit) <= kSlack);
+        arrived = lim.stopped() && std::abs(lim.q_cmd_rad()(i) - limit) < 1e-9;
+      }
+      CHECK(arrived);  // it does get there, in bounded time
+      CHECK(k * kDt < 10.0);
+      CHECK(peak == Approx(l.qd_max_radps(i)));
+      // Pushing on at the limit keeps it there without chatter.
+      for (int n = 0; n < 100; ++n) {
+        (void)lim.step(qd, kDt);
+        CHECK(std::abs(lim.qd_cmd_radps()(i)) < 1e-6);
+      }
+    }
+  }
+}
+
+TEST_CASE("moving away from a limit is always allowed", "[limits]") {
+  const JointLimits l = test_limits();
+  JointLimiter lim(l);
+  // Every joint sits exactly on its upper limit (joint 0 even slightly beyond, as after a reset
+  // from a measured state).
+  Vec6 q0 = l.q_max_rad;
+  q0(0) += 0.01;
+  lim.reset(q0);
+  Vec6 toward = l.qd_max_radps;
+  std::uint32_t flags = lim.step(toward, kDt);
+  CHECK((flags & kLimitPosition) != 0);
+  CHECK(lim.qd_cmd_radps().isZero());
+  CHECK(lim.q_cmd_rad() == q0);
+  const Vec6 away = -0.5 * l.qd_max_radps;
+  for (int k = 0; k < 80; ++k) {
+    (void)lim.step(away, kDt);
+  }
+  for (int i = 0; i < kJoints; ++i) {
+    CHECK(lim.qd_cmd_radps()(i) == Approx(away(i)));
+    CHECK(lim.q_cmd_rad()(i) < q0(i) - 0.1);
+  }
+}
+
+TEST_CASE("speed scaling keeps the direction of the joint motion", "[limits]") {
+  const JointLimits l = free_limits();
+  JointLimiter lim(l);
+  lim.reset(Vec6::Zero());
+  Vec6 want;
+  want << 3.0, -1.0, 0.5, 0.0, 2.0, -0.7;
+  std::uint32_t flags = 0;
+  for (int k = 0; k < 400; ++k) {
+    flags |= lim.step(want, kDt);
+  }
+  CHECK((flags & kLimitJointSpeed) != 0);
+  const Vec6 qd = lim.qd_cmd_radps();
+  CHECK(qd(0) == Approx(1.0));  // joint 0 is the binding one: 3.0 -> 1.0
+  CHECK((qd - want / 3.0).norm() < 1e-9);
+}
+
+TEST_CASE("acceleration and jerk are limited in free space and the change keeps its direction",
+          "[limits]") {
+  const JointLimits l = free_limits();
+  JointLimiter lim(l);
+  lim.reset(Vec6::Zero());
+  Vec6 want;
+  want << 0.8, -0.4, 0.2, 0.6, -0.1, 0.3;
+  Vec6 a_prev = Vec6::Zero();
+  std::uint32_t flags = 0;
+  for (int k = 0; k < 300; ++k) {
+    flags |= lim.step(want, kDt);
+    const Vec6& qd = lim.qd_cmd_radps();
+    const Vec6& a = lim.qdd_cmd_radps2();
+    for (int i = 0; i < kJoints; ++i) {
+      CHECK(std::abs(a(i)) <= l.qdd_max_radps2(i) + kSlack);
+      CHECK(std::abs(a(i) - a_prev(i)) <= l.qddd_max_radps3(i) * kDt + kSlack);
+    }
+    // From rest toward a constant target, all joints move in proportion (straight joint path).
+    CHECK((qd - want * (qd.dot(want) / want.squaredNorm())).norm() < 1e-9);
+    a_prev = a;
+  }
+  CHECK((flags & kLimitAccel) != 0);
+  CHECK((lim.qd_cmd_radps() - want).norm() < 1e-9);
+}
+
+TEST_CASE("controlled stop decelerates along the path within the limits", "[limits]") {
+  const JointLimits l = free_limits();
+  JointLimiter lim(l);
+  lim.reset(Vec6::Zero());
+  Vec6 want;
+  want << 0.7, -0.5, 0.9, 1.0, -1.2, 0.4;
+  for (int k = 0; k < 300; ++k) {
+    (void)lim.step(want, kDt);
+  }
+  const Vec6 dir = lim.qd_cmd_radps().normalized();
+  double speed_prev = lim.qd_cmd_radps().norm();
+  Vec6 a_prev = lim.qdd_cmd_radps2();
+  int k = 0;
+  for (; k < 2000 && !lim.stopped(); ++k) {
+    (void)lim.step_stop(kDt);
+    const Vec6& qd = lim.qd_cmd_radps();
+    CHECK(qd.norm() <= speed_prev + 1e-12);         // never speeds up
+    CHECK((qd - dir * qd.dot(dir)).norm() < 1e-9);  // stays on the path
+    for (int i = 0; i < kJoints; ++i) {
+      CHECK(std::abs(lim.qdd_cmd_radps2()(i)) <= l.qdd_max_radps2(i) + kSlack);
+      CHECK(std::abs(lim.qdd_cmd_radps2()(i) - a_prev(i)) <= l.qddd_max_radps3(i) * kDt + kSlack);
+    }
+    speed_prev = qd.norm();
+    a_prev = lim.qdd_cmd_radps2();
+  }
+  CHECK(lim.stopped());
+  // Joint 2 binds (0.9 rad/s at 2.5 rad/s^2: 0.36 s at full deceleration), plus the jerk ramp
+  // (about 0.1 s) and the ease-out.
+  CHECK(k * kDt < 1.2);
+  CHECK(k * kDt > 0.3);
+}
+
+TEST_CASE("non-finite desired speed gives zero desired speed and a flag", "[limits]") {
+  const JointLimits l = test_limits();
+  JointLimiter lim(l);
+  lim.reset(Vec6::Zero());
+  Vec6 want = Vec6::Constant(0.5);
+  for (int k = 0; k < 100; ++k) {
+    (void)lim.step(want, kDt);
+  }
+  want(2) = kNan;
+  const std::uint32_t flags = lim.step(want, kDt);
+  CHECK((flags & kLimitInputRejected) != 0);
+  // Decelerating toward zero on every joint.
+  for (int i = 0; i < kJoints; ++i) {
+    CHECK(lim.qd_cmd_radps()(i) < 0.5);
+  }
+  CHECK(lim.step(want, kNan) == kLimitInputRejected);
+  CHECK(lim.step(Vec6::Zero(), -kDt) == kLimitInputRejected);
+  CHECK(lim.step_stop(1.0) == kLimitInputRejected);
+  Vec6 q_nan = Vec6::Zero();
+  q_nan(0) = kNan;
+  lim.reset(q_nan, Vec6::Constant(kNan));
+  CHECK(lim.q_cmd_rad().allFinite());
+  CHECK(lim.stopped());
+}
+
+TEST_CASE("default CR10 limits: reset at the MoveIt home pose and hold still", "[limits]") {
+  const auto model = cr10::control::default_cr10_model();
+  JointLimiter lim(model.limits);
+  Vec6 home;
+  home << 0.0, 0.3296, -1.3436, -0.3643, 1.6134, 0.0;
+  lim.reset(home);
+  for (int k = 0; k < 10; ++k) {
+    CHECK(lim.step(Vec6::Zero(), kDt) == 0U);
+  }
+  CHECK(lim.q_cmd_rad() == home);
+}
+
+TEST_CASE("workspace box: pushing out near a face is removed, moving back in is allowed",
+          "[limits][workspace]") {
+  WorkspaceBox box;
+  box.min_m = Vec3(0.2, -0.6, 0.1);
+  box.max_m = Vec3(1.0, 0.6, 1.2);
+  box.margin_m = 0.02;
+  REQUIRE(box.validate() == nullptr);
+  constexpr double kA = 1.0;
+
+  // Well inside: untouched.
+  Vec3 v(0.2, -0.1, 0.05);
+  CHECK(limit_to_workspace(Vec3(0.6, 0.0, 0.6), v, box, kA) == 0U);
+  CHECK(v == Vec3(0.2, -0.1, 0.05));
+
+  // At the +x face (inside the margin): outward x removed, y kept, inward allowed.
+  v = Vec3(0.3, 0.1, 0.0);
+  CHECK(limit_to_workspace(Vec3(0.99, 0.0, 0.6), v, box, kA) == kLimitWorkspace);
+  CHECK(v.x() == 0.0);
+  CHECK(v.y() == 0.1);
+  v = Vec3(-0.3, 0.0, 0.0);
+  CHECK(limit_to_workspace(Vec3(0.99, 0.0, 0.6), v, box, kA) == 0U);
+  CHECK(v.x() == -0.3);
+  // Outside the box entirely (e.g. started there): only motion back in.
+  v = Vec3(0.1, -0.1, 0.1);
+  (void)limit_to_workspace(Vec3(1.1, -0.7, 0.6), v, box, kA);
+  CHECK(v.x() == 0.0);
+  CHECK(v.y() == 0.0);
+  CHECK(v.z() == 0.1);
+
+  // Driving at a face: brakes within a_max and stops inside it.
+  Vec3 p(0.5, 0.0, 0.6);
+  double v_prev = 0.25;
+  for (int k = 0; k < 2000; ++k) {
+    Vec3 cmd(0.25, 0.0, 0.0);
+    (void)limit_to_workspace(p, cmd, box, kA);
+    CHECK(v_prev - cmd.x() <= kA * kDt * 2.0 + 1e-12);
+    p += cmd * kDt;
+    v_prev = cmd.x();
+    CHECK(p.x() <= box.max_m.x());
+  }
+  CHECK(p.x() > box.max_m.x() - box.margin_m - 1e-3);
+  CHECK(v_prev < 0.01);
+
+  // Invalid input.
+  v = Vec3(kNan, 0.0, 0.0);
+  CHECK(limit_to_workspace(p, v, box, kA) == kLimitInputRejected);
+  CHECK(v.isZero());
+  v = Vec3(0.1, 0.0, 0.0);
+  CHECK(limit_to_workspace(p, v, box, 0.0) == kLimitInputRejected);
+  box.margin_m = 0.7;
+  CHECK(box.validate() != nullptr);
+}
