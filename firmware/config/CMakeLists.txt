@@ -1,11 +1,12 @@
-# firmware_config: YAML configuration loading (the only user of yaml-cpp). Uses control.
+# firmware_config: YAML configuration loading (the only user of yaml-cpp). Uses control and firmware_core (for CoreConfig).
 add_library(firmware_config STATIC
   src/yaml_reader.cpp
   src/model_config.cpp
+  src/teleop_config.cpp
   src/gamepad_config.cpp
 )
 target_include_directories(firmware_config PUBLIC include)
-target_link_libraries(firmware_config PUBLIC yaml-cpp control)
+target_link_libraries(firmware_config PUBLIC yaml-cpp control firmware_core)
 # The gamepad mapping section reads into hal::GamepadMapping.
 target_link_libraries(firmware_config PUBLIC hal_codec)
 cr10_set_warnings(firmware_config)

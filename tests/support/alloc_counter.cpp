@@ -35,10 +35,18 @@ void* __wrap_realloc(void* p, std::size_t size) {
 
 namespace cr10::test {
 
-AllocationScope::AllocationScope() noexcept : start_(g_count) { ++g_depth; }
-AllocationScope::~AllocationScope() { --g_depth; }
-std::size_t AllocationScope::allocations() const noexcept { return g_count - start_; }
-std::size_t thread_allocation_count() noexcept { return g_count; }
+AllocationScope::AllocationScope() noexcept : start_(g_count) {
+  ++g_depth;
+}
+AllocationScope::~AllocationScope() {
+  --g_depth;
+}
+std::size_t AllocationScope::allocations() const noexcept {
+  return g_count - start_;
+}
+std::size_t thread_allocation_count() noexcept {
+  return g_count;
+}
 
 }  // namespace cr10::test
 
@@ -66,8 +74,12 @@ void* counted_aligned(std::size_t size, std::align_val_t al) {
 }
 }  // namespace
 
-void* operator new(std::size_t size) { return counted_alloc(size); }
-void* operator new[](std::size_t size) { return counted_alloc(size); }
+void* operator new(std::size_t size) {
+  return counted_alloc(size);
+}
+void* operator new[](std::size_t size) {
+  return counted_alloc(size);
+}
 void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
   try {
     return counted_alloc(size);
@@ -82,13 +94,33 @@ void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
     return nullptr;
   }
 }
-void* operator new(std::size_t size, std::align_val_t al) { return counted_aligned(size, al); }
-void* operator new[](std::size_t size, std::align_val_t al) { return counted_aligned(size, al); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void* operator new(std::size_t size, std::align_val_t al) {
+  return counted_aligned(size, al);
+}
+void* operator new[](std::size_t size, std::align_val_t al) {
+  return counted_aligned(size, al);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}

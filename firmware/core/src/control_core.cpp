@@ -1,1 +1,407 @@
-// Placeholder: filled in by its module.
+// The tick. Read this file top to bottom: ControlCore::tick() runs the stages of DESIGN.md
+// section 2 in order; everything it calls is fixed-size, allocation-free and exception-free.
+#include "firmware/control_core.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "control/kinematics.hpp"
+
+namespace cr10::firmware {
+namespace {
+
+[[nodiscard]] bool finite_in(double v, double lo, double hi) noexcept {
+  return std::isfinite(v) && v >= lo && v <= hi;
+}
+
+[[nodiscard]] control::Vec6 to_vec(const hal::JointArray& a) noexcept {
+  control::Vec6 v;
+  for (int i = 0; i < control::kJoints; ++i) {
+    v[i] = a[static_cast<std::size_t>(i)];
+  }
+  return v;
+}
+
+void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
+  for (int i = 0; i < control::kJoints; ++i) {
+    a[static_cast<std::size_t>(i)] = v[i];
+  }
+}
+
+[[nodiscard]] control::ShapingMode next_mode(control::ShapingMode m) noexcept {
+  switch (m) {
+    case control::ShapingMode::kDirect:
+      return control::ShapingMode::kPaper;
+    case control::ShapingMode::kPaper:
+      return control::ShapingMode::kHumanized;
+    case control::ShapingMode::kHumanized:
+      return control::ShapingMode::kDirect;
+  }
+  return control::ShapingMode::kDirect;
+}
+
+}  // namespace
+
+const char* CoreConfig::validate() const noexcept {
+  if (!finite_in(period_s, 0.001, 0.05)) {
+    return "tick.period_s must be in [0.001, 0.05]";
+  }
+  if (!finite_in(input_timeout_s, period_s, 2.0)) {
+    return "tick.input_timeout_s must be in [period_s, 2]";
+  }
+  if (!finite_in(feedback_timeout_s, period_s, 2.0)) {
+    return "tick.feedback_timeout_s must be in [period_s, 2]";
+  }
+  if (!finite_in(k_v_mps, 1e-6, 2.0)) {
+    return "task.k_v_mps must be in (0, 2]";
+  }
+  if (!finite_in(speed_max_mps, 1e-6, 2.0)) {
+    return "task.speed_max_mps must be in (0, 2]";
+  }
+  if (!finite_in(tcp_accel_max_mps2, 0.01, 20.0)) {
+    return "task.tcp_accel_max_mps2 must be in [0.01, 20]";
+  }
+  if (!finite_in(tracking_error_max_rad, 1e-4, 3.0)) {
+    return "safety.tracking_error_max_rad must be in [1e-4, 3]";
+  }
+  if (!finite_in(feedback_range_margin_rad, 0.0, 0.5)) {
+    return "safety.feedback_range_margin_rad must be in [0, 0.5]";
+  }
+  if (!finite_in(stop_speed_radps, 1e-9, 0.1)) {
+    return "safety.stop_speed_radps must be in (0, 0.1]";
+  }
+  if (const char* e = shaping.validate(); e != nullptr) {
+    return e;
+  }
+  if (const char* e = dls.validate(); e != nullptr) {
+    return e;
+  }
+  if (const char* e = task.validate(); e != nullptr) {
+    return e;
+  }
+  if (const char* e = workspace.validate(); e != nullptr) {
+    return e;
+  }
+  return nullptr;
+}
+
+const char* to_string(Stage s) noexcept {
+  switch (s) {
+    case Stage::kSample:
+      return "sample";
+    case Stage::kSupervise:
+      return "supervise";
+    case Stage::kShape:
+      return "shape";
+    case Stage::kTask:
+      return "task";
+    case Stage::kIk:
+      return "ik";
+    case Stage::kLimits:
+      return "limits";
+    case Stage::kWrite:
+      return "write";
+    case Stage::kRecord:
+      return "record";
+  }
+  return "?";
+}
+
+ControlCore::ControlCore(const control::Cr10Model& model, const CoreConfig& config,
+                         hal::Joystick& joystick, hal::RobotLink& link, RecordRing& records,
+                         const platform::Clock* stage_clock) noexcept
+    : model_(model),
+      config_(config),
+      config_valid_(config.validate() == nullptr),
+      joystick_(joystick),
+      link_(link),
+      records_(records),
+      stage_clock_(stage_clock),
+      shaper_(config.shaping),
+      limiter_(model.limits) {}
+
+void ControlCore::stamp(Stage s, std::int64_t& t_prev) noexcept {
+  if (stage_clock_ == nullptr) {
+    return;
+  }
+  const std::int64_t t = stage_clock_->now_ns();
+  stats_.stage_ns[static_cast<std::size_t>(s)].add(t - t_prev);
+  t_prev = t;
+}
+
+void ControlCore::enter_fault(std::uint32_t cause) noexcept {
+  faults_ |= cause;
+  if (state_ != CoreState::kFault) {
+    state_ = CoreState::kFault;
+    released_since_fault_ = false;
+    ++stats_.faults_entered;
+  }
+}
+
+void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
+  std::int64_t t_stage = stage_clock_ != nullptr ? stage_clock_->now_ns() : 0;
+  const std::int64_t t_begin = t_stage;
+  const auto period_ns = static_cast<std::int64_t>(config_.period_s * 1e9);
+  if (stats_.ticks == 0) {
+    t0_ns_ = now_ns;
+    last_tick_ns_ = now_ns - period_ns;
+  }
+  // dt guard: the real elapsed time, bounded to [0.5, 4] periods (a skipped period lengthens the
+  // step; a clock that goes backwards or jumps far cannot produce a huge step).
+  const double dt_s = std::clamp(static_cast<double>(now_ns - last_tick_ns_) * 1e-9,
+                                 0.5 * config_.period_s, 4.0 * config_.period_s);
+  last_tick_ns_ = now_ns;
+  stats_.missed_periods += missed;
+
+  // ---- 1. Sample: latest joystick state and robot feedback (non-blocking snapshots). ----
+  const hal::DeviceStatus joy_status = joystick_.read(now_ns, joy_);
+  const hal::DeviceStatus fb_status = link_.read(now_ns, feedback_);
+  stamp(Stage::kSample, t_stage);
+
+  // ---- 2. Supervise: watchdogs, deadman, device and numeric faults, state machine. ----
+  // SAFETY-CRITICAL: every cause found here leads to FAULT and a controlled stop below.
+  std::uint32_t cause = config_valid_ ? 0U : static_cast<std::uint32_t>(kFaultNumeric);
+  bool joy_ok = false;
+  switch (joy_status) {
+    case hal::DeviceStatus::kOk:
+      if (!joy_.connected) {
+        cause |= kFaultJoystickLost;
+      } else if (now_ns - joy_.receive_time_ns >
+                 static_cast<std::int64_t>(config_.input_timeout_s * 1e9)) {
+        cause |= kFaultInputStale;
+      } else if (!finite_in(joy_.vx, -1.5, 1.5) || !finite_in(joy_.vy, -1.5, 1.5)) {
+        cause |= kFaultNumeric;
+      } else {
+        joy_ok = true;
+      }
+      break;
+    case hal::DeviceStatus::kNoData:
+      break;  // start-up: no command yet, nothing can be armed
+    case hal::DeviceStatus::kNotReady:
+    case hal::DeviceStatus::kDisconnected:
+    case hal::DeviceStatus::kFault:
+      cause |= kFaultJoystickLost;
+      break;
+  }
+
+  bool fb_ok = false;
+  const control::Vec6 q_meas = to_vec(feedback_.q_rad);
+  switch (fb_status) {
+    case hal::DeviceStatus::kOk: {
+      bool in_range = true;
+      for (int i = 0; i < control::kJoints; ++i) {
+        in_range =
+            in_range &&
+            finite_in(q_meas[i], model_.limits.q_min_rad[i] - config_.feedback_range_margin_rad,
+                      model_.limits.q_max_rad[i] + config_.feedback_range_margin_rad);
+      }
+      if (now_ns - feedback_.receive_time_ns >
+          static_cast<std::int64_t>(config_.feedback_timeout_s * 1e9)) {
+        cause |= kFaultFeedbackStale;
+      } else if (!in_range) {
+        cause |= kFaultFeedbackRange;
+      } else if ((feedback_.fault_flags & (hal::kFeedbackFaultAlarm | hal::kFeedbackFaultDrive |
+                                           hal::kFeedbackFaultRejected)) != 0U) {
+        cause |= kFaultRobot;
+      } else {
+        fb_ok = true;
+      }
+      break;
+    }
+    case hal::DeviceStatus::kNoData:
+      if (initialized_) {
+        cause |= kFaultFeedbackStale;
+      }
+      break;
+    case hal::DeviceStatus::kNotReady:
+      if (state_ == CoreState::kActive || state_ == CoreState::kStopping) {
+        cause |= kFaultRobot;
+      }
+      break;
+    case hal::DeviceStatus::kDisconnected:
+    case hal::DeviceStatus::kFault:
+      cause |= kFaultLink;
+      break;
+  }
+
+  if (!initialized_ && fb_ok) {
+    // The commanded state starts where the robot is; nothing is sent before this.
+    limiter_.reset(q_meas);
+    hold_pose_ = control::tcp_pose(model_, q_meas);
+    initialized_ = true;
+  }
+  if (initialized_ && fb_ok &&
+      (q_meas - limiter_.q_cmd_rad()).cwiseAbs().maxCoeff() > config_.tracking_error_max_rad) {
+    cause |= kFaultTracking;
+  }
+
+  const std::uint32_t buttons = joy_ok ? joy_.buttons : 0U;
+  const std::uint32_t pressed = buttons & ~buttons_prev_;
+  buttons_prev_ = buttons;
+  const bool deadman = (buttons & hal::kButtonDeadman) != 0U;
+  const bool deadman_pressed = deadman && !deadman_prev_;
+  deadman_prev_ = deadman;
+  if ((pressed & hal::kButtonStop) != 0U) {
+    cause |= kFaultStopButton;
+  }
+  if ((pressed & hal::kButtonModeCycle) != 0U && state_ != CoreState::kFault) {
+    control::ShapingParams<double> p = config_.shaping;
+    p.mode = next_mode(p.mode);
+    if (shaper_.set_params(p)) {
+      config_.shaping = p;
+    }
+  }
+
+  if (cause != 0U) {
+    enter_fault(cause);
+  }
+  switch (state_) {
+    case CoreState::kFault:
+      released_since_fault_ = released_since_fault_ || !deadman;
+      // Re-arm: the operator released the deadman and pressed it again, the arm is stopped.
+      if (released_since_fault_ && deadman_pressed && limiter_.stopped()) {
+        if (cause == 0U && fb_ok) {
+          faults_ = 0;
+          state_ = CoreState::kIdle;
+        } else if ((cause & kFaultLink) != 0U || fb_status == hal::DeviceStatus::kNotReady) {
+          link_activation_requested_ = true;
+        }
+      }
+      break;
+    case CoreState::kIdle:
+      if (deadman && joy_ok && fb_ok && initialized_) {
+        state_ = CoreState::kActive;
+        hold_pose_ = control::tcp_pose(model_, limiter_.q_cmd_rad());
+        shaper_.reset();
+      }
+      break;
+    case CoreState::kActive:
+      if (!deadman) {
+        state_ = CoreState::kStopping;
+      }
+      break;
+    case CoreState::kStopping:
+      if (limiter_.stopped()) {
+        state_ = CoreState::kIdle;
+      }
+      break;
+  }
+  stamp(Stage::kSupervise, t_stage);
+
+  // ---- 3. Shape: operator velocity -> humanized velocity -> task velocity [m/s]. ----
+  control::ShapingOutput<double> shaped{0.0, 0.0, 0.0, 0.0, 0U};
+  double vx_mps = 0.0;
+  double vy_mps = 0.0;
+  const bool moving = state_ == CoreState::kActive;
+  if (moving) {
+    shaped = shaper_.step(static_cast<double>(joy_.vx), static_cast<double>(joy_.vy), dt_s);
+    if ((shaped.flags & control::kShapeInputRejected) != 0U) {
+      enter_fault(kFaultNumeric);
+    }
+    vx_mps = config_.k_v_mps * shaped.vx;
+    vy_mps = config_.k_v_mps * shaped.vy;
+    const double v_cap = std::min(config_.speed_max_mps, model_.tcp_speed_max_mps);
+    const double v = std::hypot(vx_mps, vy_mps);
+    if (v > v_cap) {  // cap the speed, keep the direction
+      vx_mps *= v_cap / v;
+      vy_mps *= v_cap / v;
+    }
+  }
+  stamp(Stage::kShape, t_stage);
+
+  // ---- 4. Task: planar twist with z/orientation hold, inside the workspace box. ----
+  control::Pose pose_cmd;
+  control::Mat6 jac;
+  control::Vec6 twist = control::Vec6::Zero();
+  std::uint32_t limit_flags = 0;
+  if (state_ == CoreState::kActive) {
+    control::tcp_pose_and_jacobian(model_, limiter_.q_cmd_rad(), pose_cmd, jac);
+    control::Vec3 v_task(vx_mps, vy_mps, 0.0);
+    limit_flags |= control::limit_to_workspace(pose_cmd.translation(), v_task, config_.workspace,
+                                               config_.tcp_accel_max_mps2);
+    vx_mps = v_task.x();
+    vy_mps = v_task.y();
+    twist = control::planar_task_twist(pose_cmd, hold_pose_, vx_mps, vy_mps, config_.task);
+  }
+  stamp(Stage::kTask, t_stage);
+
+  // ---- 5. IK: damped least squares on the commanded state. ----
+  control::DlsResult ik{};
+  ik.qd = control::Vec6::Zero();
+  if (state_ == CoreState::kActive) {
+    ik = control::dls_adaptive(jac, twist, config_.dls);
+    if (!ik.ok || !ik.qd.allFinite()) {
+      enter_fault(kFaultNumeric);
+    }
+  }
+  stamp(Stage::kIk, t_stage);
+
+  // ---- 6. Limits: joint speed, acceleration, jerk, position; integrate q_cmd. ----
+  // SAFETY-CRITICAL: in every state but ACTIVE the commanded motion decelerates to rest within
+  // the acceleration limits, from the commanded (not the measured) state.
+  if (state_ == CoreState::kActive) {
+    limit_flags |= limiter_.step(ik.qd, dt_s);
+  } else {
+    limit_flags |= limiter_.step_stop(dt_s);
+  }
+  if (!limiter_.q_cmd_rad().allFinite()) {
+    enter_fault(kFaultNumeric);
+  }
+  stamp(Stage::kLimits, t_stage);
+
+  // ---- 7. Write: the current tick's validated command, never a stale one. ----
+  std::int64_t sent_ns = -1;
+  if (initialized_ && limiter_.q_cmd_rad().allFinite()) {
+    hal::ServoCommand cmd;
+    to_array(limiter_.q_cmd_rad(), cmd.q_rad);
+    cmd.tick_time_ns = now_ns;
+    cmd.input_time_ns = joy_.receive_time_ns;
+    cmd.sequence = ++command_sequence_;
+    const hal::DeviceStatus ws = link_.write(cmd, sent_ns);
+    if (ws == hal::DeviceStatus::kOk) {
+      ++stats_.commands_sent;
+    } else {
+      sent_ns = -1;
+      if (ws != hal::DeviceStatus::kNotReady || state_ == CoreState::kActive) {
+        enter_fault(kFaultLink);
+      }
+    }
+  }
+  stamp(Stage::kWrite, t_stage);
+
+  // ---- 8. Record: one fixed-size record into the ring; drops are counted. ----
+  record_.t_ns = now_ns - t0_ns_;
+  record_.tick = stats_.ticks;
+  record_.state = state_;
+  record_.mode = static_cast<std::uint8_t>(config_.shaping.mode);
+  record_.faults = faults_;
+  record_.joy_vx = joy_ok ? joy_.vx : 0.0F;
+  record_.joy_vy = joy_ok ? joy_.vy : 0.0F;
+  record_.buttons = buttons;
+  record_.curvature = shaped.curvature / config_.k_v_mps;  // 1/unit -> 1/m
+  record_.gain = shaped.gain;
+  record_.cmd_vx_mps = vx_mps;
+  record_.cmd_vy_mps = vy_mps;
+  record_.shape_flags = shaped.flags;
+  record_.limit_flags = limit_flags;
+  record_.lambda = ik.lambda;
+  to_array(limiter_.q_cmd_rad(), record_.q_cmd_rad);
+  to_array(limiter_.qd_cmd_radps(), record_.qd_cmd_radps);
+  record_.q_rad = feedback_.q_rad;
+  record_.tau_nm = feedback_.tau_nm;
+  record_.input_time_ns = joy_.receive_time_ns - t0_ns_;
+  record_.sent_time_ns = sent_ns >= 0 ? sent_ns - t0_ns_ : -1;
+  record_.latency_ns = (sent_ns >= 0 && joy_ok) ? sent_ns - joy_.receive_time_ns : -1;
+  record_.missed = missed;
+  stamp(Stage::kRecord, t_stage);
+  record_.compute_ns = stage_clock_ != nullptr ? t_stage - t_begin : 0;
+  if (stage_clock_ != nullptr) {
+    stats_.tick_ns.add(record_.compute_ns);
+  }
+  if (!records_.try_push(record_)) {
+    ++stats_.record_drops;
+  }
+  ++stats_.ticks;
+}
+
+}  // namespace cr10::firmware

@@ -1,0 +1,72 @@
+#pragma once
+// The run loop shared by cr10-teleop, cr10-replay, cr10-study and cr10-jitter: ticks a
+// ControlCore on its devices, in lockstep (manual clock, as fast as possible, deterministic) or in
+// real time (monotonic clock, absolute deadlines, logger thread), and summarizes the run.
+//
+// Not real-time code itself except the loop body; set-up, logging and the summary allocate.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "config/teleop_config.hpp"
+#include "firmware/control_core.hpp"
+#include "hal/joystick.hpp"
+#include "hal/robot_link.hpp"
+#include "platform/realtime.hpp"
+
+namespace cr10::app {
+
+struct RunOptions {
+  double duration_s = 0.0;      //!< run length [s]; 0: until the input ends and the arm rests
+  double session_end_s = -1.0;  //!< when the input source ends [s] (< 0: unknown / live)
+  double settle_s = 1.0;        //!< extra time after session_end_s [s]
+  bool realtime = false;        //!< wall-clock ticks (else lockstep on a manual clock)
+  bool enter_realtime = false;  //!< with realtime: SCHED_FIFO, mlockall, affinity
+  platform::RealtimeRequest realtime_request{};
+  bool measure_compute = true;  //!< time the stages (compute_ns); false: logs are identical
+  std::string log_path;         //!< CSV run log ("" = none, "-" = stdout)
+  const std::atomic<bool>* stop_flag = nullptr;  //!< set (e.g. by SIGINT): controlled stop, end
+  std::function<void(double t_s)> progress;      //!< called about every simulated second
+};
+
+struct RunSummary {
+  std::uint64_t ticks = 0;
+  std::uint64_t overruns = 0;  //!< ticks that followed skipped periods
+  std::uint64_t missed_periods = 0;
+  std::uint64_t record_drops = 0;
+  std::uint64_t faults_entered = 0;
+  std::uint64_t commands_sent = 0;
+  firmware::CoreState final_state = firmware::CoreState::kIdle;
+  std::uint32_t faults = 0;             //!< FaultBit mask at the end
+  std::uint32_t fault_causes_seen = 0;  //!< union of every fault bit during the run
+  double compute_median_ns = 0.0;
+  double compute_p99_ns = 0.0;
+  double compute_max_ns = 0.0;
+  double completion_time_s = 0.0;  //!< motion start to end (TCP speed threshold)
+  double beta = 0.0;               //!< beta of the executed TCP path
+  double beta_r2 = 0.0;
+  std::size_t beta_n = 0;
+  bool beta_ok = false;
+  double latency_median_ns = 0.0;  //!< joystick sample receipt -> command sent
+  double latency_max_ns = 0.0;
+  double limit_active_fraction = 0.0;  //!< ticks with any limit flag, of ACTIVE ticks
+  std::string error;                   //!< set when the run could not start
+};
+
+//! Runs a session. `joystick` and `link` must be init()ed; the link is activate()d here.
+//! Returns the summary; on a start-up failure summary.error is set.
+[[nodiscard]] RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joystick,
+                                     hal::RobotLink& link, const RunOptions& options);
+
+//! Prints the summary as the programs show it (a few aligned lines).
+void print_summary(const RunSummary& s, std::FILE* out);
+
+//! The motion speed threshold used for completion time [m/s] (docs/evaluation.md).
+inline constexpr double kMotionSpeedThreshold_mps = 0.01;
+//! Fraction of the motion samples left out of the beta fit at each end: the operator's speed
+//! ramps at the start and the end are not part of the stroke (docs/evaluation.md).
+inline constexpr double kBetaTrimFraction = 0.05;
+
+}  // namespace cr10::app

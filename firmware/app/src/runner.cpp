@@ -1,0 +1,232 @@
+#include "app/runner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "analysis/beta.hpp"
+#include "control/kinematics.hpp"
+#include "firmware/csv_logger.hpp"
+#include "platform/clock.hpp"
+#include "platform/periodic_timer.hpp"
+
+namespace cr10::app {
+namespace {
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) {
+    return 0.0;
+  }
+  const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
+  const auto idx = std::min(k, v.size() - 1);
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(idx), v.end());
+  return v[idx];
+}
+
+struct PathCollector {
+  std::vector<double> t_s, x_m, y_m, compute_ns, latency_ns;
+  std::uint64_t active_ticks = 0;
+  std::uint64_t limited_ticks = 0;
+  std::uint32_t faults_seen = 0;
+};
+
+}  // namespace
+
+RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joystick,
+                       hal::RobotLink& link, const RunOptions& options) {
+  RunSummary summary;
+  std::string error;
+  if (!link.activate(error)) {
+    summary.error = std::string("robot link ") + link.name() + ": " + error;
+    return summary;
+  }
+
+  // The ring is large (about 1.3 MB): keep it off the stack.
+  auto ring = std::make_unique<firmware::RecordRing>();
+  std::unique_ptr<platform::Clock> clock;
+  platform::ManualClock* manual = nullptr;
+  if (options.realtime) {
+    clock = std::make_unique<platform::MonotonicClock>();
+  } else {
+    auto m = std::make_unique<platform::ManualClock>(1'000'000'000);
+    manual = m.get();
+    clock = std::move(m);
+  }
+  platform::MonotonicClock stage_clock;
+  firmware::ControlCore core(config.model, config.core, joystick, link, *ring,
+                             options.measure_compute ? &stage_clock : nullptr);
+
+  firmware::CsvLogger logger(*ring, config.model);
+  if (!options.log_path.empty() && !logger.open(options.log_path, error)) {
+    summary.error = error;
+    link.deactivate();
+    return summary;
+  }
+  PathCollector path;
+  const control::Cr10Model& model = config.model;
+  logger.set_observer([&path, &model](const firmware::TickRecord& r) {
+    control::Vec6 q;
+    for (int i = 0; i < control::kJoints; ++i) {
+      q[i] = r.q_rad[static_cast<std::size_t>(i)];
+    }
+    const control::Vec3 p = control::tcp_pose(model, q).translation();
+    path.t_s.push_back(static_cast<double>(r.t_ns) * 1e-9);
+    path.x_m.push_back(p.x());
+    path.y_m.push_back(p.y());
+    path.compute_ns.push_back(static_cast<double>(r.compute_ns));
+    if (r.latency_ns >= 0) {
+      path.latency_ns.push_back(static_cast<double>(r.latency_ns));
+    }
+    if (r.state == firmware::CoreState::kActive) {
+      ++path.active_ticks;
+      if (r.limit_flags != 0U) {
+        ++path.limited_ticks;
+      }
+    }
+    path.faults_seen |= r.faults;
+  });
+
+  const auto period_ns = static_cast<std::int64_t>(config.core.period_s * 1e9);
+  const double end_s = options.duration_s > 0.0       ? options.duration_s
+                       : options.session_end_s >= 0.0 ? options.session_end_s + options.settle_s
+                                                      : 1e18;
+  bool stop_requested = false;
+  double next_progress_s = 1.0;
+
+  if (options.realtime) {
+    if (options.enter_realtime) {
+      const platform::RealtimeReport rep = platform::enter_realtime(options.realtime_request);
+      if (!rep.all_ok()) {
+        std::fprintf(stderr, "warning: realtime set-up incomplete:\n%s", rep.messages.c_str());
+      }
+    }
+    logger.start_thread();
+  }
+  platform::PeriodicTimer timer(*clock, period_ns);
+  timer.start(clock->now_ns() + period_ns);
+  const std::int64_t t_start_ns = clock->now_ns();
+  for (;;) {
+    platform::TickInfo info;
+    if (manual != nullptr) {
+      manual->advance_ns(period_ns);
+      info.wake_ns = manual->now_ns();
+    } else {
+      info = timer.wait_next();
+    }
+    core.tick(info.wake_ns, static_cast<std::uint32_t>(info.missed));
+    if (manual != nullptr && ring->size_approx() > firmware::kRecordRingCapacity / 2) {
+      logger.drain();
+    }
+    if (core.link_activation_requested()) {
+      std::string e;
+      if (link.activate(e)) {
+        core.link_reactivated();
+      }
+    }
+    const double t_s = static_cast<double>(info.wake_ns - t_start_ns) * 1e-9;
+    if (options.progress && t_s >= next_progress_s) {
+      options.progress(t_s);
+      next_progress_s += 1.0;
+    }
+    if (options.stop_flag != nullptr && options.stop_flag->load() && !stop_requested) {
+      stop_requested = true;
+    }
+    const bool at_rest = core.state() == firmware::CoreState::kIdle ||
+                         (core.state() == firmware::CoreState::kFault && core.initialized());
+    if ((t_s >= end_s || stop_requested) && at_rest) {
+      break;
+    }
+    if (stop_requested && t_s >= end_s + 10.0) {
+      break;  // a stop that cannot complete (e.g. the link is gone): give up after 10 s
+    }
+    if (t_s >= end_s + 30.0) {
+      break;
+    }
+  }
+  logger.stop();
+  link.deactivate();
+
+  const firmware::CoreStats& st = core.stats();
+  summary.ticks = st.ticks;
+  summary.missed_periods = st.missed_periods;
+  summary.overruns = options.realtime ? timer.overruns() : 0;
+  summary.record_drops = st.record_drops;
+  summary.faults_entered = st.faults_entered;
+  summary.commands_sent = st.commands_sent;
+  summary.final_state = core.state();
+  summary.faults = core.faults();
+  summary.fault_causes_seen = path.faults_seen;
+  summary.compute_median_ns = percentile(path.compute_ns, 0.5);
+  summary.compute_p99_ns = percentile(path.compute_ns, 0.99);
+  summary.compute_max_ns = path.compute_ns.empty()
+                               ? 0.0
+                               : *std::max_element(path.compute_ns.begin(), path.compute_ns.end());
+  summary.latency_median_ns = percentile(path.latency_ns, 0.5);
+  summary.latency_max_ns = path.latency_ns.empty()
+                               ? 0.0
+                               : *std::max_element(path.latency_ns.begin(), path.latency_ns.end());
+  summary.limit_active_fraction = path.active_ticks > 0 ? static_cast<double>(path.limited_ticks) /
+                                                              static_cast<double>(path.active_ticks)
+                                                        : 0.0;
+
+  // Completion time: first to last sample whose TCP speed exceeds the motion threshold.
+  const std::size_t n = path.t_s.size();
+  std::size_t first = n;
+  std::size_t last = 0;
+  for (std::size_t i = 1; i < n; ++i) {
+    const double dt = path.t_s[i] - path.t_s[i - 1];
+    if (dt <= 0.0) {
+      continue;
+    }
+    const double v = std::hypot(path.x_m[i] - path.x_m[i - 1], path.y_m[i] - path.y_m[i - 1]) / dt;
+    if (v > kMotionSpeedThreshold_mps) {
+      first = std::min(first, i);
+      last = i;
+    }
+  }
+  if (first < n && last > first) {
+    summary.completion_time_s = path.t_s[last] - path.t_s[first];
+    const auto b = static_cast<std::ptrdiff_t>(first);
+    const auto e = static_cast<std::ptrdiff_t>(last + 1);
+    const std::vector<double> t(path.t_s.begin() + b, path.t_s.begin() + e);
+    const std::vector<double> x(path.x_m.begin() + b, path.x_m.begin() + e);
+    const std::vector<double> y(path.y_m.begin() + b, path.y_m.begin() + e);
+    analysis::BetaOptions bo;
+    bo.speed_threshold = kMotionSpeedThreshold_mps;
+    bo.trim_fraction = kBetaTrimFraction;
+    bo.nonlinear = false;
+    const analysis::BetaResult br = analysis::estimate_beta(t, x, y, bo);
+    summary.beta_ok = br.ok;
+    summary.beta = br.beta;
+    summary.beta_r2 = br.r2;
+    summary.beta_n = br.n;
+  }
+  return summary;
+}
+
+void print_summary(const RunSummary& s, std::FILE* out) {
+  std::fprintf(
+      out, "ticks            %llu (overruns %llu, missed periods %llu, record drops %llu)\n",
+      static_cast<unsigned long long>(s.ticks), static_cast<unsigned long long>(s.overruns),
+      static_cast<unsigned long long>(s.missed_periods),
+      static_cast<unsigned long long>(s.record_drops));
+  std::fprintf(out, "compute          median %.2f us, p99 %.2f us, max %.2f us\n",
+               s.compute_median_ns * 1e-3, s.compute_p99_ns * 1e-3, s.compute_max_ns * 1e-3);
+  std::fprintf(out,
+               "latency          median %.3f ms, max %.3f ms (joystick sample -> command sent)\n",
+               s.latency_median_ns * 1e-6, s.latency_max_ns * 1e-6);
+  std::fprintf(out, "completion time  %.3f s (TCP speed > %.3f m/s)\n", s.completion_time_s,
+               kMotionSpeedThreshold_mps);
+  if (s.beta_ok) {
+    std::fprintf(out, "beta             %.4f (R2 %.3f, N %zu) of the executed TCP path\n", s.beta,
+                 s.beta_r2, s.beta_n);
+  } else {
+    std::fprintf(out, "beta             n/a (not enough motion)\n");
+  }
+  std::fprintf(out, "limits active    %.1f %% of ACTIVE ticks\n", 100.0 * s.limit_active_fraction);
+  std::fprintf(out, "final state      %s, faults 0x%x (seen 0x%x), faults entered %llu\n",
+               firmware::to_string(s.final_state), s.faults, s.fault_causes_seen,
+               static_cast<unsigned long long>(s.faults_entered));
+}
+
+}  // namespace cr10::app

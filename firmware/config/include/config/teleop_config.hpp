@@ -1,0 +1,58 @@
+#pragma once
+// The cr10-teleop configuration file (config/cr10_teleop.yaml): every section, validated at load.
+//
+// Top-level keys (unknown keys are errors):
+//   model_file | model   the CR10 model: a file holding `model:` (path relative to this file) or
+//                        the section inline (see model_config.hpp); default: the built-in model
+//   tick                 period_s, input_timeout_s, feedback_timeout_s
+//   shaping              mode, alpha, deadband, curvature_min/_max/_ref, gain_min/_max,
+//                        gain_rate_max, speed_max, tau_k_s, dt_min_s, dt_max_s, input_limit
+//   task                 k_v_mps, speed_max_mps, tcp_accel_max_mps2, hold_k_pos_per_s,
+//                        hold_k_rot_per_s, hold_max_correction_mps, hold_max_correction_radps
+//   ik                   lambda_min, lambda_max, sigma_threshold
+//   workspace            min_m [3], max_m [3], margin_m
+//   safety               tracking_error_max_rad, feedback_range_margin_rad, stop_speed_radps
+//   start                q_rad [6]: the start pose of the simulated robot
+//   sim                  the simulated plant: servo_lag_s, servo_variation, q_noise_rad,
+//                        qd_noise_radps, tau_noise_nm
+//   joystick, link       backend settings, read by their own loaders (kept as raw nodes here)
+//
+// Configuration time only: allocates and throws ConfigError.
+#include <optional>
+#include <string>
+
+#include "config/yaml_reader.hpp"
+#include "control/cr10_model.hpp"
+#include "firmware/control_core.hpp"
+
+namespace cr10::config {
+
+//! Settings of the simulated CR10 (hal_host Cr10Plant), as plain numbers.
+struct SimSettings {
+  double servo_lag_s = 0.03;      //!< servo tracking time constant [s]
+  double servo_variation = 0.05;  //!< relative per-joint lag variation, seeded [-]
+  double q_noise_rad = 2e-5;      //!< position sensor noise (1 sigma) [rad]
+  double qd_noise_radps = 2e-4;   //!< velocity sensor noise (1 sigma) [rad/s]
+  double tau_noise_nm = 0.0;      //!< torque sensor noise (1 sigma) [N·m]
+};
+
+struct TeleopConfig {
+  std::string source;         //!< file it came from ("" = built-in defaults)
+  control::Cr10Model model;   //!< prepared
+  firmware::CoreConfig core;  //!< validated
+  control::Vec6 start_q_rad;  //!< start pose of the simulated robot [rad]
+  SimSettings sim;
+  YAML::Node joystick;  //!< raw `joystick:` section (may be null)
+  YAML::Node link;      //!< raw `link:` section (may be null)
+};
+
+//! The built-in defaults (same values as config/cr10_teleop.yaml).
+[[nodiscard]] TeleopConfig default_teleop_config();
+//! Loads and validates a configuration file. Throws ConfigError with the key path and reason.
+[[nodiscard]] TeleopConfig load_teleop_config(const std::string& file_path);
+//! Loads from YAML text (tests); `base_dir` resolves model_file.
+[[nodiscard]] TeleopConfig load_teleop_config_text(const std::string& text,
+                                                   const std::string& source,
+                                                   const std::string& base_dir);
+
+}  // namespace cr10::config

@@ -1,0 +1,141 @@
+#pragma once
+// ControlCore: the fixed tick of the controller (DESIGN.md section 2), its supervisor and
+// fail-safe. The whole tick is ControlCore::tick() in control_core.cpp, stages in order.
+//
+// Real-time safety: after construction nothing here allocates, throws, locks or reads a clock.
+// Time comes in as the tick's argument; an optional stage clock is read only to measure compute
+// time (pass a ManualClock, or nullptr, for byte-identical logs).
+#include <array>
+#include <cstdint>
+
+#include "control/cr10_model.hpp"
+#include "control/ik.hpp"
+#include "control/limits.hpp"
+#include "control/shaping.hpp"
+#include "firmware/tick_record.hpp"
+#include "hal/joystick.hpp"
+#include "hal/robot_link.hpp"
+#include "platform/clock.hpp"
+#include "platform/perf_counter.hpp"
+#include "platform/spsc_ring.hpp"
+
+namespace cr10::firmware {
+
+//! Capacity of the record ring between the tick and the logger [records]; 4096 ticks = 32 s at
+//! the default 8 ms period, far more than a logger on a loaded board ever falls behind.
+inline constexpr std::size_t kRecordRingCapacity = 4096;
+using RecordRing = platform::SpscRing<TickRecord, kRecordRingCapacity>;
+
+//! Parameters of the core; validated once, applied between ticks.
+struct CoreConfig {
+  double period_s = 0.008;              //!< tick period [s], [0.001, 0.05]
+  double input_timeout_s = 0.1;         //!< max joystick sample age before a fault [s], [period, 2]
+  double feedback_timeout_s = 0.05;     //!< max robot feedback age before a fault [s], [period, 2]
+  double k_v_mps = 0.2;                 //!< task speed per joystick unit [m/s], (0, 2]
+  double speed_max_mps = 0.25;          //!< TCP speed cap [m/s], (0, 2]; also <= model cap
+  double tcp_accel_max_mps2 = 1.0;      //!< TCP braking used at the workspace box [m/s²]
+  double tracking_error_max_rad = 0.2;  //!< |q_meas - q_cmd| beyond this is a fault [rad]
+  double feedback_range_margin_rad = 0.02;  //!< measured q may exceed limits by this [rad]
+  double stop_speed_radps = 1e-4;           //!< |q̇_cmd| below this counts as stopped [rad/s]
+  control::ShapingParams<double> shaping{};
+  control::DlsParams dls{};
+  control::PlanarTaskParams task{};
+  control::WorkspaceBox workspace{};
+
+  //! @return nullptr if every field is in range, else a static message naming the field.
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+//! Names of the timed stages, in tick order.
+enum class Stage : std::uint8_t {
+  kSample,
+  kSupervise,
+  kShape,
+  kTask,
+  kIk,
+  kLimits,
+  kWrite,
+  kRecord
+};
+inline constexpr std::size_t kStageCount = 8;
+[[nodiscard]] const char* to_string(Stage s) noexcept;
+
+//! Counters the tick updates; read them between ticks or after the run.
+struct CoreStats {
+  std::array<platform::PerfCounter, kStageCount> stage_ns;  //!< per-stage compute time [ns]
+  platform::PerfCounter tick_ns;                            //!< whole-tick compute time [ns]
+  std::uint64_t ticks = 0;                                  //!< ticks run
+  std::uint64_t missed_periods = 0;                         //!< periods skipped (overruns)
+  std::uint64_t record_drops = 0;                           //!< records lost to a full ring
+  std::uint64_t commands_sent = 0;                          //!< link writes accepted
+  std::uint64_t faults_entered = 0;                         //!< transitions into FAULT
+};
+
+class ControlCore {
+ public:
+  //! @param model prepared CR10 model (kept by reference: must outlive the core).
+  //! @param config valid configuration (validate() first; an invalid one faults every tick).
+  //! @param joystick, link the devices, already init()ed; @param records ring for the logger;
+  //! @param stage_clock clock read only to time the stages; nullptr: no timing (compute_ns = 0).
+  ControlCore(const control::Cr10Model& model, const CoreConfig& config, hal::Joystick& joystick,
+              hal::RobotLink& link, RecordRing& records,
+              const platform::Clock* stage_clock) noexcept;
+
+  //! Runs one tick at monotonic time now_ns [ns]. `missed` is the number of periods the timer
+  //! skipped before this tick (counted, never replayed). Real-time safe.
+  void tick(std::int64_t now_ns, std::uint32_t missed = 0) noexcept;
+
+  //! Supervisor state after the last tick.
+  [[nodiscard]] CoreState state() const noexcept { return state_; }
+  //! Latched fault causes (FaultBit mask); cleared by re-arm.
+  [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  //! Shaping mode in use.
+  [[nodiscard]] control::ShapingMode mode() const noexcept { return config_.shaping.mode; }
+  //! True when the operator asked to re-arm while the link is down: the caller should run
+  //! RobotLink::activate() outside the tick, then call link_reactivated().
+  [[nodiscard]] bool link_activation_requested() const noexcept {
+    return link_activation_requested_;
+  }
+  void link_reactivated() noexcept { link_activation_requested_ = false; }
+  //! Counters.
+  [[nodiscard]] const CoreStats& stats() const noexcept { return stats_; }
+  //! The last record pushed (also when the ring was full).
+  [[nodiscard]] const TickRecord& last_record() const noexcept { return record_; }
+  //! Commanded joint positions [rad] (valid once the first feedback arrived).
+  [[nodiscard]] const control::Vec6& q_cmd_rad() const noexcept { return limiter_.q_cmd_rad(); }
+  //! True once the core has taken its initial position from feedback.
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+
+ private:
+  void enter_fault(std::uint32_t cause) noexcept;
+  void stamp(Stage s, std::int64_t& t_prev) noexcept;
+
+  const control::Cr10Model& model_;
+  CoreConfig config_;
+  bool config_valid_;
+  hal::Joystick& joystick_;
+  hal::RobotLink& link_;
+  RecordRing& records_;
+  const platform::Clock* stage_clock_;
+
+  control::Shaper<double> shaper_;
+  control::JointLimiter limiter_;
+  control::Pose hold_pose_ = control::Pose::Identity();
+
+  CoreState state_ = CoreState::kIdle;
+  std::uint32_t faults_ = 0;
+  bool initialized_ = false;
+  bool deadman_prev_ = false;
+  bool released_since_fault_ = false;
+  std::uint32_t buttons_prev_ = 0;
+  bool link_activation_requested_ = false;
+  std::int64_t t0_ns_ = 0;
+  std::int64_t last_tick_ns_ = 0;
+  std::uint64_t command_sequence_ = 0;
+  hal::JoystickState joy_{};
+  hal::RobotFeedback feedback_{};
+  TickRecord record_{};
+  CoreStats stats_;
+};
+
+}  // namespace cr10::firmware

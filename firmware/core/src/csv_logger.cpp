@@ -1,0 +1,181 @@
+#include "firmware/csv_logger.hpp"
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+
+#include "control/kinematics.hpp"
+#include "control/shaping.hpp"
+
+namespace cr10::firmware {
+namespace {
+
+// Fixed ('f') or shortest-of ('g') notation with the given precision.
+void append(std::string& out, char notation, int precision, double v) {
+  char buf[48];
+  const int n = notation == 'f' ? std::snprintf(buf, sizeof buf, "%.*f", precision, v)
+                                : std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+  if (n > 0) {
+    out.append(buf, static_cast<std::size_t>(std::min(n, static_cast<int>(sizeof buf) - 1)));
+  }
+}
+
+void append_int(std::string& out, long long v) {
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, "%lld", v);
+  if (n > 0) {
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+}
+
+control::Vec6 vec(const hal::JointArray& a) {
+  control::Vec6 v;
+  for (int i = 0; i < control::kJoints; ++i) {
+    v[i] = a[static_cast<std::size_t>(i)];
+  }
+  return v;
+}
+
+}  // namespace
+
+const char* csv_header() noexcept {
+  return "t_s,tick,state,mode,faults,joy_vx,joy_vy,buttons,curvature,gain,cmd_vx_mps,cmd_vy_mps,"
+         "shape_flags,limit_flags,lambda,"
+         "q_cmd1_rad,q_cmd2_rad,q_cmd3_rad,q_cmd4_rad,q_cmd5_rad,q_cmd6_rad,"
+         "qd_cmd1_radps,qd_cmd2_radps,qd_cmd3_radps,qd_cmd4_radps,qd_cmd5_radps,qd_cmd6_radps,"
+         "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,"
+         "tau1_nm,tau2_nm,tau3_nm,tau4_nm,tau5_nm,tau6_nm,"
+         "tcp_x_m,tcp_y_m,tcp_z_m,tcp_cmd_x_m,tcp_cmd_y_m,tcp_cmd_z_m,"
+         "input_t_s,sent_t_s,latency_ns,compute_ns,missed";
+}
+
+std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model) {
+  std::string s;
+  s.reserve(900);
+  append(s, 'f', 6, static_cast<double>(r.t_ns) * 1e-9);
+  s += ',';
+  append_int(s, static_cast<long long>(r.tick));
+  s += ',';
+  s += to_string(r.state);
+  s += ',';
+  s += control::to_string(static_cast<control::ShapingMode>(r.mode));
+  s += ',';
+  append_int(s, r.faults);
+  for (double v : {static_cast<double>(r.joy_vx), static_cast<double>(r.joy_vy)}) {
+    s += ',';
+    append(s, 'g', 7, v);
+  }
+  s += ',';
+  append_int(s, r.buttons);
+  for (double v : {r.curvature, r.gain, r.cmd_vx_mps, r.cmd_vy_mps}) {
+    s += ',';
+    append(s, 'g', 9, v);
+  }
+  s += ',';
+  append_int(s, r.shape_flags);
+  s += ',';
+  append_int(s, r.limit_flags);
+  s += ',';
+  append(s, 'g', 6, r.lambda);
+  for (const auto* arr : {&r.q_cmd_rad, &r.qd_cmd_radps, &r.q_rad, &r.tau_nm}) {
+    for (double v : *arr) {
+      s += ',';
+      append(s, 'g', 10, v);
+    }
+  }
+  const control::Vec3 p = control::tcp_pose(model, vec(r.q_rad)).translation();
+  const control::Vec3 pc = control::tcp_pose(model, vec(r.q_cmd_rad)).translation();
+  for (double v : {p.x(), p.y(), p.z(), pc.x(), pc.y(), pc.z()}) {
+    s += ',';
+    append(s, 'f', 9, v);
+  }
+  s += ',';
+  append(s, 'f', 6, static_cast<double>(r.input_time_ns) * 1e-9);
+  s += ',';
+  append(s, 'f', 6, static_cast<double>(r.sent_time_ns) * 1e-9);
+  s += ',';
+  append_int(s, r.latency_ns);
+  s += ',';
+  append_int(s, r.compute_ns);
+  s += ',';
+  append_int(s, r.missed);
+  return s;
+}
+
+CsvLogger::CsvLogger(RecordRing& ring, const control::Cr10Model& model)
+    : ring_(ring), model_(model) {}
+
+CsvLogger::~CsvLogger() {
+  stop();
+}
+
+bool CsvLogger::open(const std::string& path, std::string& error) {
+  if (path == "-") {
+    file_ = stdout;
+    owns_file_ = false;
+  } else {
+    file_ = std::fopen(path.c_str(), "w");
+    if (file_ == nullptr) {
+      error = "cannot open log '" + path + "': " + std::strerror(errno);
+      return false;
+    }
+    owns_file_ = true;
+  }
+  if (std::fprintf(file_, "%s\n", csv_header()) < 0) {
+    ++write_errors_;
+  }
+  return true;
+}
+
+void CsvLogger::set_observer(std::function<void(const TickRecord&)> observer) {
+  observer_ = std::move(observer);
+}
+
+std::size_t CsvLogger::drain() {
+  std::size_t n = 0;
+  TickRecord r;
+  while (ring_.try_pop(r)) {
+    if (file_ != nullptr) {
+      const std::string line = format_csv_row(r, model_);
+      if (std::fprintf(file_, "%s\n", line.c_str()) < 0) {
+        ++write_errors_;
+      }
+    }
+    if (observer_) {
+      observer_(r);
+    }
+    ++rows_;
+    ++n;
+  }
+  return n;
+}
+
+void CsvLogger::start_thread(int interval_ms) {
+  if (running_.exchange(true)) {
+    return;
+  }
+  thread_ = std::thread([this, interval_ms] {
+    while (running_.load(std::memory_order_acquire)) {
+      if (drain() > 0 && file_ != nullptr) {
+        std::fflush(file_);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(interval_ms));
+    }
+  });
+}
+
+void CsvLogger::stop() {
+  if (running_.exchange(false) && thread_.joinable()) {
+    thread_.join();
+  }
+  drain();
+  if (file_ != nullptr) {
+    std::fflush(file_);
+    if (owns_file_) {
+      std::fclose(file_);
+    }
+    file_ = nullptr;
+  }
+}
+
+}  // namespace cr10::firmware
