@@ -19,4 +19,5 @@ function(cr10_tool name)
 endfunction()
 
 cr10_tool(cr10-shape SOURCES cr10_shape/main.cpp LIBS control analysis CLI11::CLI11)
+cr10_tool(cr10-kin SOURCES cr10_kin/main.cpp LIBS control firmware_config CLI11::CLI11)
 cr10_tool(cr10-joy SOURCES cr10_joy/main.cpp LIBS hal_linux hal_host hal_codec firmware_config CLI11::CLI11)

@@ -1,0 +1,4 @@
+# Tests of the command-line tools (run the built binaries).
+cr10_test(test_cr10_kin SOURCES test_cr10_kin.cpp LIBS control)
+add_dependencies(test_cr10_kin cr10-kin)
+target_compile_definitions(test_cr10_kin PRIVATE CR10_KIN_BIN="$<TARGET_FILE:cr10-kin>")
