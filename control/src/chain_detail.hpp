@@ -1,5 +1,5 @@
 #pragma once
-// Shared helpers of kinematics.cpp and dynamics.cpp (not installed, not part of the API).
+// Internals shared by kinematics.cpp and dynamics.cpp (not installed, not part of the API).
 #include <array>
 #include <cmath>
 
