@@ -1,1 +1,129 @@
-// Placeholder: filled in by its module.
+#include "hal_host/sim_robot_link.hpp"
+
+#include <cmath>
+
+namespace cr10::hal {
+
+namespace {
+
+// Position tolerance of the command range check [rad]: rounding at the limit is not a fault.
+constexpr double kLimitTolerance_rad = 1e-9;
+
+}  // namespace
+
+SimRobotLink::SimRobotLink(const control::Cr10Model& model, const Cr10PlantParams& params,
+                           const JointArray& q0_rad)
+    : plant_(model, params), limits_(model.limits) {
+  plant_.reset(q0_rad);
+}
+
+bool SimRobotLink::init(std::string& error) {
+  error.clear();
+  return true;
+}
+
+bool SimRobotLink::activate(std::string& error) {
+  if (have_time_ && last_ns_ >= disconnect_ns_) {
+    error = "simulated robot disconnected";
+    return false;
+  }
+  if (alarm_active_ || (have_time_ && last_ns_ >= alarm_ns_)) {
+    error = "simulated robot in alarm";
+    return false;
+  }
+  enabled_ = true;
+  rejected_flag_ = false;
+  plant_.set_target(plant_.q_rad());
+  error.clear();
+  return true;
+}
+
+void SimRobotLink::deactivate() noexcept {
+  enabled_ = false;
+  plant_.set_target(plant_.q_rad());
+}
+
+void SimRobotLink::clear_injections() noexcept {
+  disconnect_ns_ = kNever;
+  stale_ns_ = kNever;
+  alarm_ns_ = kNever;
+  alarm_active_ = false;
+}
+
+void SimRobotLink::advance(std::int64_t now_ns) noexcept {
+  if (!have_time_) {
+    last_ns_ = now_ns;
+    have_time_ = true;
+  } else if (now_ns > last_ns_) {
+    plant_.step(static_cast<double>(now_ns - last_ns_) * 1e-9);
+    last_ns_ = now_ns;
+  }
+  if (!alarm_active_ && last_ns_ >= alarm_ns_) {
+    // The controller halts the arm on an alarm: the servos hold the current position.
+    alarm_active_ = true;
+    plant_.set_target(plant_.q_rad());
+  }
+}
+
+DeviceStatus SimRobotLink::read(std::int64_t now_ns, RobotFeedback& out) noexcept {
+  advance(now_ns);
+  if (last_ns_ >= disconnect_ns_) {
+    return DeviceStatus::kDisconnected;
+  }
+  if (last_ns_ >= stale_ns_) {
+    if (sequence_ == 0) {
+      return DeviceStatus::kNoData;
+    }
+    out = last_;
+    return DeviceStatus::kOk;
+  }
+  RobotFeedback fb = plant_.measured(now_ns);
+  fb.sequence = ++sequence_;
+  DeviceStatus status = DeviceStatus::kOk;
+  if (rejected_flag_) {
+    fb.fault_flags |= kFeedbackFaultRejected;
+  }
+  if (alarm_active_) {
+    fb.mode = RobotMode::kError;
+    fb.fault_flags |= kFeedbackFaultAlarm;
+    status = DeviceStatus::kFault;
+  } else if (!enabled_) {
+    fb.mode = RobotMode::kDisabled;
+    fb.fault_flags |= kFeedbackFaultNotEnabled;
+    status = DeviceStatus::kNotReady;
+  }
+  last_ = fb;
+  out = fb;
+  return status;
+}
+
+DeviceStatus SimRobotLink::write(const ServoCommand& cmd, std::int64_t& sent_time_ns) noexcept {
+  sent_time_ns = cmd.tick_time_ns;
+  const std::int64_t t = have_time_ && last_ns_ > cmd.tick_time_ns ? last_ns_ : cmd.tick_time_ns;
+  if (t >= disconnect_ns_) {
+    return DeviceStatus::kDisconnected;
+  }
+  if (alarm_active_ || t >= alarm_ns_) {
+    return DeviceStatus::kFault;
+  }
+  if (!enabled_) {
+    return DeviceStatus::kNotReady;
+  }
+  // Safety-critical: a non-finite or out-of-range target never reaches the servos.
+  for (std::size_t i = 0; i < kJointCount; ++i) {
+    const double q = cmd.q_rad[i];
+    const int j = static_cast<int>(i);
+    if (!std::isfinite(q) || q < limits_.q_min_rad(j) - kLimitTolerance_rad ||
+        q > limits_.q_max_rad(j) + kLimitTolerance_rad) {
+      rejected_flag_ = true;
+      ++rejected_;
+      return DeviceStatus::kFault;
+    }
+  }
+  plant_.set_target(cmd.q_rad);
+  rejected_flag_ = false;
+  ++accepted_;
+  return DeviceStatus::kOk;
+}
+
+}  // namespace cr10::hal

@@ -1,0 +1,83 @@
+#pragma once
+// SimRobotLink: the simulated CR10 (Cr10Plant) in-process, in lockstep with the tick.
+//
+// read(now) advances the plant from the previous read to `now` and returns its measurement;
+// write() sets the plant's servo target. With a manual clock a whole run is a pure function of
+// its inputs and the plant seed. Fault injection hooks let tests exercise the core's fail-safe.
+// Real-time safety: construction may throw (bad plant parameters); everything else is
+// allocation-free and noexcept. Single-threaded: call everything from one thread.
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "hal/robot_link.hpp"
+#include "hal_host/cr10_plant.hpp"
+
+namespace cr10::hal {
+
+class SimRobotLink final : public RobotLink {
+ public:
+  //! Builds the plant (see Cr10Plant) and puts it at rest at q0_rad [rad].
+  //! Throws std::invalid_argument if the plant parameters are invalid.
+  SimRobotLink(const control::Cr10Model& model, const Cr10PlantParams& params,
+               const JointArray& q0_rad = JointArray{});
+
+  //! Always succeeds (nothing to connect).
+  [[nodiscard]] bool init(std::string& error) override;
+  //! Enables streaming and clears a rejected-command flag. Fails with a message while an
+  //! injected alarm or disconnect is in effect.
+  [[nodiscard]] bool activate(std::string& error) override;
+  //! Lockstep: advances the plant to now_ns [ns] (the first call only sets the time; time never
+  //! goes back) and copies its measurement. kOk when enabled; kNotReady (mode kDisabled, flag
+  //! kFeedbackFaultNotEnabled) before activate() or after deactivate(); kDisconnected from an
+  //! injected disconnect on (out is not updated); kFault from an injected alarm on (mode kError,
+  //! flag kFeedbackFaultAlarm). From an injected stale time on, returns kOk with the last
+  //! feedback unchanged (same sequence and receive time).
+  [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
+  //! Sets the plant target; sent_time_ns = cmd.tick_time_ns. kOk; kNotReady when not enabled;
+  //! kDisconnected / kFault as read(). A command with a non-finite joint, or one outside the
+  //! model's position limits, is rejected: kFault, the target is kept, and the feedback carries
+  //! kFeedbackFaultRejected until the next accepted command.
+  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
+                                   std::int64_t& sent_time_ns) noexcept override;
+  //! Stops streaming; the plant is told to hold where it is.
+  void deactivate() noexcept override;
+  [[nodiscard]] const char* name() const noexcept override { return "sim"; }
+
+  //! From the first read/write at or after t_ns [ns], the link reports kDisconnected.
+  void inject_disconnect_at(std::int64_t t_ns) noexcept { disconnect_ns_ = t_ns; }
+  //! From the first read at or after t_ns [ns], the feedback stops updating.
+  void inject_stale_feedback_from(std::int64_t t_ns) noexcept { stale_ns_ = t_ns; }
+  //! From t_ns [ns] on, the robot is in alarm: it holds where it is and reports kFault.
+  void inject_alarm_at(std::int64_t t_ns) noexcept { alarm_ns_ = t_ns; }
+  //! Removes all injected faults (the robot stays where it is).
+  void clear_injections() noexcept;
+
+  //! The simulated arm (true state, for tests and tools).
+  [[nodiscard]] const Cr10Plant& plant() const noexcept { return plant_; }
+  //! Number of accepted and rejected write() calls.
+  [[nodiscard]] std::uint64_t commands_accepted() const noexcept { return accepted_; }
+  [[nodiscard]] std::uint64_t commands_rejected() const noexcept { return rejected_; }
+
+ private:
+  static constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+
+  void advance(std::int64_t now_ns) noexcept;
+
+  Cr10Plant plant_;
+  control::JointLimits limits_;
+  RobotFeedback last_{};
+  std::int64_t last_ns_ = 0;
+  bool have_time_ = false;
+  bool enabled_ = false;
+  bool rejected_flag_ = false;
+  bool alarm_active_ = false;
+  std::uint64_t sequence_ = 0;
+  std::uint64_t accepted_ = 0;
+  std::uint64_t rejected_ = 0;
+  std::int64_t disconnect_ns_ = kNever;
+  std::int64_t stale_ns_ = kNever;
+  std::int64_t alarm_ns_ = kNever;
+};
+
+}  // namespace cr10::hal
