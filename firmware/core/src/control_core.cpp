@@ -257,7 +257,9 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   }
   switch (state_) {
     case CoreState::kFault:
-      released_since_fault_ = released_since_fault_ || !deadman;
+      // A release counts only when seen on a working device: a joystick that drops out and
+      // comes back with the deadman held has not been released.
+      released_since_fault_ = released_since_fault_ || (joy_ok && !deadman);
       // Re-arm: the operator released the deadman and pressed it again, the arm is stopped.
       if (released_since_fault_ && deadman_pressed && limiter_.stopped()) {
         if (cause == 0U && fb_ok) {
