@@ -367,3 +367,26 @@ TEST_CASE("FK, Jacobian, DLS, planar task and limits allocate nothing per tick",
   CHECK(std::isfinite(sink));
   (void)flags;
 }
+
+TEST_CASE("IK and limiter cost per tick", "[.bench]") {
+  const auto model = default_cr10_model();
+  Vec6 q;
+  q << 0.0, 0.3296, -1.3436, -0.3643, 1.6134, 0.0;
+  const Mat6 j = cr10::control::tcp_jacobian(model, q);
+  Vec6 twist;
+  twist << 0.1, -0.05, 0.0, 0.0, 0.0, 0.0;
+  JointLimiter lim(model.limits);
+  lim.reset(q);
+  BENCHMARK("dls_solve (LDLT, fixed lambda)") {
+    return dls_solve(j, twist, 0.01);
+  };
+  BENCHMARK("dls_adaptive (sigma_min estimate + LDLT)") {
+    return dls_adaptive(j, twist, DlsParams{});
+  };
+  BENCHMARK("dls_solve_svd (JacobiSVD)") {
+    return dls_solve_svd(j, twist, 0.01);
+  };
+  BENCHMARK("JointLimiter::step") {
+    return lim.step(0.3 * Vec6::Ones(), kDt);
+  };
+}
