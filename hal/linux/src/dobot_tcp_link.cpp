@@ -877,14 +877,21 @@ bool DobotTcpLink::activate_once(std::string& error) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  // A frame received after the enable, so read() starts from a fresh, enabled state.
+  // A frame received after the enable that shows the enabled state, so read() starts fresh.
   const std::uint64_t frames_before = m.frames.load(std::memory_order_acquire);
   const std::int64_t frame_deadline = mono_ns() + 2 * to_ns(m.cfg.feedback_stale_s);
-  while (m.frames.load(std::memory_order_acquire) == frames_before && mono_ns() < frame_deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  bool fresh = false;
+  while (!fresh && mono_ns() < frame_deadline) {
+    Snapshot s;
+    fresh = m.frames.load(std::memory_order_acquire) > frames_before && m.snapshot.try_load(s) &&
+            mode_accepts_servo(s.fb.mode);
+    if (!fresh) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   }
-  if (m.frames.load(std::memory_order_acquire) == frames_before) {
-    error = "no feedback frame on port " + std::to_string(m.cfg.feedback_port) + " within " +
+  if (!fresh) {
+    error = "no feedback frame showing the enabled robot on port " +
+            std::to_string(m.cfg.feedback_port) + " within " +
             std::to_string(2.0 * m.cfg.feedback_stale_s) + " s";
     return false;
   }
