@@ -115,7 +115,6 @@ const char* pattern_spec_help() noexcept {
 
 bool make_joystick(const std::string& spec, const config::TeleopConfig& config, std::uint64_t seed,
                    JoystickSource& out, std::string& error) {
-  (void)config;
   const std::string_view s = spec;
   if (s.starts_with("pattern:")) {
     hal::PatternParams p;
@@ -139,10 +138,10 @@ bool make_joystick(const std::string& spec, const config::TeleopConfig& config, 
     out.joystick = std::move(j);
     return true;
   }
-  const hal::GamepadMapping mapping{};
+  const hal::GamepadMapping& mapping = config.gamepad;
   switch (hal::classify_joystick_spec(s)) {
     case hal::JoystickSpecKind::kEvdev: {
-      auto j = hal::make_evdev_joystick(s, mapping, error);
+      auto j = hal::make_evdev_joystick(s, mapping, error, config.joystick_grab);
       if (j == nullptr || !j->init(error)) {
         return false;
       }

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "config/gamepad_config.hpp"
 #include "config/model_config.hpp"
 #include "control/kinematics.hpp"
 
@@ -115,8 +116,12 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     c.sim.tau_noise_nm = s->get_double_or("tau_noise_nm", {0.0, 10.0}, c.sim.tau_noise_nm);
     s->finish();
   }
-  if (root.has("joystick")) {
-    c.joystick = root.child("joystick").node();
+  if (auto j = root.optional_map("joystick")) {
+    if (auto g = j->optional_map("gamepad")) {
+      c.gamepad = load_gamepad_mapping(*g);
+    }
+    c.joystick_grab = j->get_bool_or("grab", false);
+    j->finish();
   }
   if (root.has("link")) {
     c.link = root.child("link").node();

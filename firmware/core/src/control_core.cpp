@@ -225,9 +225,12 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   }
 
   if (!initialized_ && fb_ok) {
-    // The commanded state starts where the robot is; nothing is sent before this.
-    limiter_.reset(q_meas);
-    hold_pose_ = control::tcp_pose(model_, q_meas);
+    // The commanded state starts where the robot is (clamped into the position limits, which
+    // the measurement may exceed by feedback_range_margin_rad); nothing is sent before this.
+    const control::Vec6 q0 =
+        q_meas.cwiseMax(model_.limits.q_min_rad).cwiseMin(model_.limits.q_max_rad);
+    limiter_.reset(q0);
+    hold_pose_ = control::tcp_pose(model_, q0);
     initialized_ = true;
   }
   if (initialized_ && fb_ok &&

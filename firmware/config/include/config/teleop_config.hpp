@@ -15,7 +15,8 @@
 //   start                q_rad [6]: the start pose of the simulated robot
 //   sim                  the simulated plant: servo_lag_s, servo_variation, q_noise_rad,
 //                        qd_noise_radps, tau_noise_nm
-//   joystick, link       backend settings, read by their own loaders (kept as raw nodes here)
+//   joystick             gamepad: the mapping (gamepad_config.hpp); grab: exclusive access
+//   link                 robot-link backend settings, read by their own loaders (kept raw here)
 //
 // Configuration time only: allocates and throws ConfigError.
 #include <optional>
@@ -24,6 +25,7 @@
 #include "config/yaml_reader.hpp"
 #include "control/cr10_model.hpp"
 #include "firmware/control_core.hpp"
+#include "hal_codec/gamepad_decoder.hpp"
 
 namespace cr10::config {
 
@@ -42,8 +44,9 @@ struct TeleopConfig {
   firmware::CoreConfig core;  //!< validated
   control::Vec6 start_q_rad;  //!< start pose of the simulated robot [rad]
   SimSettings sim;
-  YAML::Node joystick;  //!< raw `joystick:` section (may be null)
-  YAML::Node link;      //!< raw `link:` section (may be null)
+  hal::GamepadMapping gamepad{};  //!< `joystick.gamepad` (gamepad_config.hpp)
+  bool joystick_grab = false;     //!< `joystick.grab`: exclusive access to the pad
+  YAML::Node link;                //!< raw `link:` section (may be null)
 };
 
 //! The built-in defaults (same values as config/cr10_teleop.yaml).
