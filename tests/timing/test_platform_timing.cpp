@@ -1,7 +1,7 @@
 // Timing measurements of the platform layer on the machine at hand. Hidden: run by tag, e.g.
 //   test_platform_timing "[.timing]"
 // Nothing here is pass/fail on the numbers; results are printed for the report.
-#define CATCH_CONFIG_ENABLE_BENCHMARKING
+// (CATCH_CONFIG_ENABLE_BENCHMARKING comes from cr10_test() for every suite.)
 #include <catch2/catch.hpp>
 
 #include <cstdint>

@@ -1,7 +1,4 @@
 // Inverse dynamics and energies of the CR10 model.
-#ifndef CATCH_CONFIG_ENABLE_BENCHMARKING
-#define CATCH_CONFIG_ENABLE_BENCHMARKING
-#endif
 #include <catch2/catch.hpp>
 
 #include <cmath>
