@@ -1,0 +1,45 @@
+#pragma once
+// Reader of the controller's run log (docs/log-format.md): the columns the metrics need, by name,
+// so extra or reordered columns are accepted. Offline code (allocates).
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "analysis/csv.hpp"
+
+namespace cr10::analysis {
+
+//! Number of joints in a run log (tau1_nm .. tau6_nm).
+inline constexpr std::size_t kLogJoints = 6;
+
+//! The columns of one run log used by the analysis, one entry per tick row.
+struct RunLog {
+  std::vector<double> t_s;         //!< tick time [s], strictly increasing
+  std::vector<double> joy_vx;      //!< operator command [-1, 1]
+  std::vector<double> joy_vy;      //!< operator command [-1, 1]
+  std::vector<double> curvature;   //!< the shaper's curvature estimate [1/unit]
+  std::vector<double> gain;        //!< shaping gain [-]
+  std::vector<double> cmd_vx_mps;  //!< commanded task velocity [m/s]
+  std::vector<double> cmd_vy_mps;  //!< commanded task velocity [m/s]
+  std::vector<double> tcp_x_m;     //!< measured TCP position in base_link [m]
+  std::vector<double> tcp_y_m;     //!< measured TCP position in base_link [m]
+  std::vector<double> latency_ns;  //!< joystick sample receipt -> command sent [ns]; < 0: none
+  std::vector<std::uint32_t> limit_flags;              //!< control::LimitFlag mask
+  std::vector<std::uint8_t> active;                    //!< 1 when the state column is ACTIVE
+  std::array<std::vector<double>, kLogJoints> tau_nm;  //!< measured joint torques [N·m]
+  std::string mode;  //!< shaping mode of the first ACTIVE row (else of the first row)
+
+  [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
+};
+
+//! Parses a run log from `in`. @return false with error (line and column) on a missing column,
+//! a non-numeric field, non-increasing t_s or fewer than 2 rows.
+[[nodiscard]] bool parse_run_log(std::istream& in, RunLog& out, CsvError& error);
+
+//! Reads the run log at `path`. @return false with a message naming the file on failure.
+[[nodiscard]] bool load_run_log(const std::string& path, RunLog& out, std::string& error);
+
+}  // namespace cr10::analysis

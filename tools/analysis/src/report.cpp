@@ -1,0 +1,412 @@
+#include "analysis/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <ostream>
+#include <string_view>
+
+namespace cr10::analysis {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kTarget = -1.0 / 3.0;
+const char* const kModes[] = {"direct", "paper", "humanized"};
+
+std::string fmt(double v, int precision) {
+  if (!std::isfinite(v)) {
+    return "nan";
+  }
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
+  return buf;
+}
+
+std::string pm(const MeanStd& s, int precision) {
+  if (s.n == 0) {
+    return "n/a";
+  }
+  return fmt(s.mean, precision) + " ± " + fmt(s.std, precision);
+}
+
+std::string pct(double v) {
+  if (!std::isfinite(v)) {
+    return "n/a";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%+.1f %%", v);
+  return buf;
+}
+
+const ModeStats* find(const PatternStats& p, const char* mode) {
+  const auto it = p.modes.find(mode);
+  return it == p.modes.end() ? nullptr : &it->second;
+}
+
+double beta_value(const BetaResult& b) {
+  return b.ok ? b.beta : kNaN;
+}
+
+}  // namespace
+
+const std::vector<std::string>& run_columns() {
+  static const std::vector<std::string> kColumns = {
+      "name",
+      "pattern",
+      "mode",
+      "rep",
+      "completion_time_s",
+      "mean_speed_mps",
+      "beta",
+      "beta_r2",
+      "beta_n",
+      "beta_nonlinear",
+      "beta_input",
+      "sum_peak_dtau_nmps",
+      "rms_signed_sum_dtau_nmps",
+      "sum_joint_rms_dtau_nmps",
+      "fidelity_mean_m",
+      "fidelity_max_m",
+      "limit_active_fraction",
+      "latency_median_ns",
+      "latency_p99_ns",
+      "latency_max_ns",
+  };
+  return kColumns;
+}
+
+std::vector<std::string> run_cells(const NamedRun& run) {
+  const RunMetrics& m = run.metrics;
+  const bool moved = m.motion.found;
+  const auto moving = [moved](double v) { return moved ? v : kNaN; };
+  return {
+      run.name,
+      run.pattern,
+      run.mode,
+      std::to_string(run.rep),
+      fmt(moving(m.completion_time_s), 3),
+      fmt(moving(m.mean_speed_mps), 4),
+      fmt(beta_value(m.beta), 4),
+      fmt(m.beta.ok ? m.beta.r2 : kNaN, 3),
+      std::to_string(m.beta.n),
+      fmt(m.beta.ok ? m.beta.beta_nonlinear : kNaN, 4),
+      fmt(beta_value(m.beta_input), 4),
+      fmt(moving(m.torque.sum_peak_abs_nmps), 3),
+      fmt(moving(m.torque.rms_signed_sum_nmps), 3),
+      fmt(moving(m.torque.sum_joint_rms_nmps), 3),
+      fmt(m.fidelity.ok ? m.fidelity.mean_m : kNaN, 5),
+      fmt(m.fidelity.ok ? m.fidelity.max_m : kNaN, 5),
+      fmt(m.limit_active_fraction, 4),
+      fmt(m.latency.n > 0 ? m.latency.median_ns : kNaN, 0),
+      fmt(m.latency.n > 0 ? m.latency.p99_ns : kNaN, 0),
+      fmt(m.latency.n > 0 ? m.latency.max_ns : kNaN, 0),
+  };
+}
+
+void write_runs_text(std::ostream& out, const std::vector<NamedRun>& runs) {
+  const std::vector<std::string>& cols = run_columns();
+  std::vector<std::vector<std::string>> rows;
+  rows.reserve(runs.size());
+  std::vector<std::size_t> width(cols.size());
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    width[c] = cols[c].size();
+  }
+  for (const NamedRun& r : runs) {
+    rows.push_back(run_cells(r));
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      width[c] = std::max(width[c], rows.back()[c].size());
+    }
+  }
+  const auto line = [&](const std::vector<std::string>& cells) {
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      out << cells[c]
+          << std::string(width[c] - cells[c].size() + (c + 1 < cells.size() ? 2 : 0), ' ');
+    }
+    out << '\n';
+  };
+  line(cols);
+  for (const auto& r : rows) {
+    line(r);
+  }
+}
+
+void write_runs_csv(std::ostream& out, const std::vector<NamedRun>& runs) {
+  const std::vector<std::string>& cols = run_columns();
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    out << (c ? "," : "") << cols[c];
+  }
+  out << '\n';
+  for (const NamedRun& r : runs) {
+    const std::vector<std::string> cells = run_cells(r);
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      out << (c ? "," : "") << cells[c];
+    }
+    out << '\n';
+  }
+}
+
+void write_runs_json(std::ostream& out, const std::vector<NamedRun>& runs) {
+  const std::vector<std::string>& cols = run_columns();
+  out << "[\n";
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const std::vector<std::string> cells = run_cells(runs[i]);
+    out << "  {";
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      out << (c ? ", " : "") << '"' << cols[c] << "\": ";
+      const bool text = c < 3;
+      if (text) {
+        out << '"';
+        for (char ch : cells[c]) {
+          if (ch == '"' || ch == '\\') {
+            out << '\\';
+          }
+          out << ch;
+        }
+        out << '"';
+      } else if (cells[c] == "nan") {
+        out << "null";
+      } else {
+        out << cells[c];
+      }
+    }
+    out << '}' << (i + 1 < runs.size() ? "," : "") << '\n';
+  }
+  out << "]\n";
+}
+
+std::string summary_line(const NamedRun& run) {
+  const RunMetrics& m = run.metrics;
+  char buf[512];
+  if (!m.motion.found) {
+    std::snprintf(buf, sizeof buf, "%s: mode %s, no motion above %.3f m/s", run.name.c_str(),
+                  run.mode.c_str(), kMotionThreshold_mps);
+    return buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "%s: mode %s, T %.3f s, beta %s (R2 %.3f, N %zu, nonlinear %s), sum peak "
+                "dtau/dt %.2f, RMS(sum dtau/dt) %.2f, sum joint RMS %.2f N m/s, fidelity mean "
+                "%.1f max %.1f mm, limits %.1f %%, latency median %.3f ms",
+                run.name.c_str(), run.mode.c_str(), m.completion_time_s,
+                fmt(beta_value(m.beta), 4).c_str(), m.beta.r2, m.beta.n,
+                fmt(m.beta.ok ? m.beta.beta_nonlinear : kNaN, 4).c_str(),
+                m.torque.sum_peak_abs_nmps, m.torque.rms_signed_sum_nmps,
+                m.torque.sum_joint_rms_nmps, m.fidelity.mean_m * 1e3, m.fidelity.max_m * 1e3,
+                100.0 * m.limit_active_fraction, m.latency.median_ns * 1e-6);
+  return buf;
+}
+
+MeanStd mean_std(const std::vector<double>& values) {
+  MeanStd s;
+  double sum = 0.0;
+  for (double v : values) {
+    if (std::isfinite(v)) {
+      sum += v;
+      ++s.n;
+    }
+  }
+  if (s.n == 0) {
+    s.mean = kNaN;
+    return s;
+  }
+  s.mean = sum / static_cast<double>(s.n);
+  if (s.n > 1) {
+    double sq = 0.0;
+    for (double v : values) {
+      if (std::isfinite(v)) {
+        sq += (v - s.mean) * (v - s.mean);
+      }
+    }
+    s.std = std::sqrt(sq / static_cast<double>(s.n - 1));
+  }
+  return s;
+}
+
+std::vector<PatternStats> summarize(const std::vector<NamedRun>& runs,
+                                    const std::vector<std::string>& patterns) {
+  std::vector<PatternStats> out;
+  for (const std::string& p : patterns) {
+    PatternStats ps;
+    ps.pattern = p;
+    std::map<std::string, std::vector<const RunMetrics*>> by_mode;
+    for (const NamedRun& r : runs) {
+      if (r.pattern == p) {
+        by_mode[r.mode].push_back(&r.metrics);
+      }
+    }
+    for (const auto& [mode, list] : by_mode) {
+      const auto collect = [&list](auto getter) {
+        std::vector<double> v;
+        for (const RunMetrics* m : list) {
+          v.push_back(getter(*m));
+        }
+        return mean_std(v);
+      };
+      const auto moving = [](const RunMetrics& m, double v) { return m.motion.found ? v : kNaN; };
+      ModeStats s;
+      s.beta = collect([](const RunMetrics& m) { return beta_value(m.beta); });
+      s.beta_nonlinear =
+          collect([](const RunMetrics& m) { return m.beta.ok ? m.beta.beta_nonlinear : kNaN; });
+      s.beta_input = collect([](const RunMetrics& m) { return beta_value(m.beta_input); });
+      s.completion_s = collect([&](const RunMetrics& m) { return moving(m, m.completion_time_s); });
+      s.sum_peak =
+          collect([&](const RunMetrics& m) { return moving(m, m.torque.sum_peak_abs_nmps); });
+      s.rms_signed =
+          collect([&](const RunMetrics& m) { return moving(m, m.torque.rms_signed_sum_nmps); });
+      s.sum_joint_rms =
+          collect([&](const RunMetrics& m) { return moving(m, m.torque.sum_joint_rms_nmps); });
+      s.fidelity_mean_m =
+          collect([](const RunMetrics& m) { return m.fidelity.ok ? m.fidelity.mean_m : kNaN; });
+      s.fidelity_max_m =
+          collect([](const RunMetrics& m) { return m.fidelity.ok ? m.fidelity.max_m : kNaN; });
+      s.mean_speed_mps = collect([&](const RunMetrics& m) { return moving(m, m.mean_speed_mps); });
+      s.limit_fraction = collect([](const RunMetrics& m) { return m.limit_active_fraction; });
+      ps.modes[mode] = s;
+    }
+    out.push_back(std::move(ps));
+  }
+  return out;
+}
+
+double beta_deviation_reduction_pct(double beta_ref, double beta) {
+  const double d_ref = std::abs(beta_ref - kTarget);
+  if (!(d_ref > 0.0) || !std::isfinite(beta)) {
+    return kNaN;
+  }
+  return 100.0 * (d_ref - std::abs(beta - kTarget)) / d_ref;
+}
+
+double change_pct(double ref, double x) {
+  if (ref == 0.0 || !std::isfinite(ref) || !std::isfinite(x)) {
+    return kNaN;
+  }
+  return 100.0 * (x - ref) / ref;
+}
+
+void write_study_markdown(std::ostream& out, const std::vector<PatternStats>& stats,
+                          std::size_t repetitions) {
+  out << "### Table 1: beta of the executed TCP path (mean ± std over " << repetitions
+      << " repetitions)\n\n"
+      << "Δ%: reduction of the deviation from −1/3 against traditional (direct) teleoperation, "
+         "100·(|β_direct + 1/3| − |β + 1/3|)/|β_direct + 1/3|; positive = closer to −1/3.\n\n"
+      << "| Pattern | traditional (direct) | paper | humanized | Δ% paper | Δ% humanized | "
+         "humanized, nonlinear fit | operator input |\n"
+      << "|---|---|---|---|---|---|---|---|\n";
+  int closer = 0;
+  int within = 0;
+  int counted = 0;
+  double sum_reduction = 0.0;
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    const ModeStats* pa = find(p, "paper");
+    const ModeStats* h = find(p, "humanized");
+    const double red_p = d && pa ? beta_deviation_reduction_pct(d->beta.mean, pa->beta.mean) : kNaN;
+    const double red_h = d && h ? beta_deviation_reduction_pct(d->beta.mean, h->beta.mean) : kNaN;
+    if (std::isfinite(red_h)) {
+      ++counted;
+      sum_reduction += red_h;
+      closer += red_h > 0.0 ? 1 : 0;
+    }
+    if (h && h->beta.n > 0 && std::abs(h->beta.mean - kTarget) <= 0.02) {
+      ++within;
+    }
+    out << "| " << p.pattern << " | " << (d ? pm(d->beta, 3) : "n/a") << " | "
+        << (pa ? pm(pa->beta, 3) : "n/a") << " | " << (h ? pm(h->beta, 3) : "n/a") << " | "
+        << pct(red_p) << " | " << pct(red_h) << " | " << (h ? pm(h->beta_nonlinear, 3) : "n/a")
+        << " | " << (h ? pm(h->beta_input, 3) : "n/a") << " |\n";
+  }
+  out << "\nHumanized closer to −1/3 than traditional on " << closer << "/" << counted
+      << " patterns, mean Δ " << pct(counted > 0 ? sum_reduction / counted : kNaN)
+      << "; within ±0.02 of −1/3 on " << within << "/" << stats.size() << ".\n\n";
+
+  out << "### Table 2: completion time and torque rates (mean ± std)\n\n"
+      << "Δ%: change of humanized against traditional, 100·(x_humanized − x_direct)/x_direct; "
+         "negative = lower. Σ peak = Σ_j max|dτ_j/dt|; Σ RMS = sqrt(mean((Σ_j dτ_j/dt)²)), "
+         "as the paper prints it [N·m/s].\n\n"
+      << "| Pattern | T direct [s] | T humanized [s] | Δ% T | Σ peak direct | Σ peak humanized | "
+         "Δ% Σ peak | Σ RMS direct | Σ RMS humanized | Δ% Σ RMS |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|\n";
+  int t_ok = 0;
+  int rms_lower = 0;
+  int peak_lower = 0;
+  int n2 = 0;
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    const ModeStats* h = find(p, "humanized");
+    if (d == nullptr || h == nullptr) {
+      continue;
+    }
+    ++n2;
+    const double dt = change_pct(d->completion_s.mean, h->completion_s.mean);
+    const double dp = change_pct(d->sum_peak.mean, h->sum_peak.mean);
+    const double dr = change_pct(d->rms_signed.mean, h->rms_signed.mean);
+    t_ok += std::isfinite(dt) && std::abs(dt) <= 2.0 ? 1 : 0;
+    rms_lower += std::isfinite(dr) && dr < 0.0 ? 1 : 0;
+    peak_lower += std::isfinite(dp) && dp < 0.0 ? 1 : 0;
+    out << "| " << p.pattern << " | " << pm(d->completion_s, 2) << " | " << pm(h->completion_s, 2)
+        << " | " << pct(dt) << " | " << pm(d->sum_peak, 2) << " | " << pm(h->sum_peak, 2) << " | "
+        << pct(dp) << " | " << pm(d->rms_signed, 2) << " | " << pm(h->rms_signed, 2) << " | "
+        << pct(dr) << " |\n";
+  }
+  out << "\nCompletion time within ±2 % of traditional on " << t_ok << "/" << n2
+      << "; Σ RMS dτ/dt lower on " << rms_lower << "/" << n2 << "; Σ peak lower on " << peak_lower
+      << "/" << n2 << ".\n\n";
+
+  out << "### Table 3: further metrics (mean over repetitions)\n\n"
+      << "Σ joint RMS = Σ_j sqrt(mean((dτ_j/dt)²)) [N·m/s]; fidelity = distance of the executed "
+         "path from the intended path (command × K_v, integrated) [mm]; mean speed [m/s]; limits "
+         "= share of ACTIVE ticks with any limit flag.\n\n"
+      << "| Pattern | mode | mean speed | Σ joint RMS | Δ% | fidelity mean | fidelity max | "
+         "limits |\n"
+      << "|---|---|---|---|---|---|---|---|\n";
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    for (const char* mode : kModes) {
+      const ModeStats* s = find(p, mode);
+      if (s == nullptr) {
+        continue;
+      }
+      const double dj = d ? change_pct(d->sum_joint_rms.mean, s->sum_joint_rms.mean) : kNaN;
+      out << "| " << p.pattern << " | " << mode << " | " << fmt(s->mean_speed_mps.mean, 3) << " | "
+          << fmt(s->sum_joint_rms.mean, 2) << " | "
+          << (std::string_view(mode) == "direct" ? std::string("—") : pct(dj)) << " | "
+          << fmt(s->fidelity_mean_m.mean * 1e3, 1) << " | " << fmt(s->fidelity_max_m.mean * 1e3, 1)
+          << " | " << fmt(100.0 * s->limit_fraction.mean, 1) << " % |\n";
+    }
+  }
+  out << '\n';
+}
+
+void write_study_csv(std::ostream& out, const std::vector<PatternStats>& stats) {
+  out << "pattern,mode,n,beta_mean,beta_std,beta_nonlinear_mean,beta_input_mean,"
+         "beta_deviation_reduction_pct,completion_s_mean,completion_s_std,completion_change_pct,"
+         "sum_peak_mean,sum_peak_std,sum_peak_change_pct,rms_signed_mean,rms_signed_std,"
+         "rms_signed_change_pct,sum_joint_rms_mean,sum_joint_rms_change_pct,fidelity_mean_m,"
+         "fidelity_max_m,mean_speed_mps,limit_fraction\n";
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    for (const char* mode : kModes) {
+      const ModeStats* s = find(p, mode);
+      if (s == nullptr) {
+        continue;
+      }
+      const auto change = [d, s](const MeanStd ModeStats::*field) {
+        return d ? change_pct((d->*field).mean, (s->*field).mean) : kNaN;
+      };
+      out << p.pattern << ',' << mode << ',' << s->beta.n << ',' << fmt(s->beta.mean, 5) << ','
+          << fmt(s->beta.std, 5) << ',' << fmt(s->beta_nonlinear.mean, 5) << ','
+          << fmt(s->beta_input.mean, 5) << ','
+          << fmt(d ? beta_deviation_reduction_pct(d->beta.mean, s->beta.mean) : kNaN, 2) << ','
+          << fmt(s->completion_s.mean, 4) << ',' << fmt(s->completion_s.std, 4) << ','
+          << fmt(change(&ModeStats::completion_s), 2) << ',' << fmt(s->sum_peak.mean, 4) << ','
+          << fmt(s->sum_peak.std, 4) << ',' << fmt(change(&ModeStats::sum_peak), 2) << ','
+          << fmt(s->rms_signed.mean, 4) << ',' << fmt(s->rms_signed.std, 4) << ','
+          << fmt(change(&ModeStats::rms_signed), 2) << ',' << fmt(s->sum_joint_rms.mean, 4) << ','
+          << fmt(change(&ModeStats::sum_joint_rms), 2) << ',' << fmt(s->fidelity_mean_m.mean, 6)
+          << ',' << fmt(s->fidelity_max_m.mean, 6) << ',' << fmt(s->mean_speed_mps.mean, 5) << ','
+          << fmt(s->limit_fraction.mean, 4) << '\n';
+    }
+  }
+}
+
+}  // namespace cr10::analysis
