@@ -22,21 +22,65 @@ double braking_speed(double d, double a, double dt) noexcept {
   return -ad + std::sqrt(ad * ad + 2.0 * a * d);
 }
 
-// Speed toward a limit at distance d [rad] from which a jerk-limited stop (deceleration ramped
-// at j up to a, then eased out as a = sqrt(2·j·v)) ends at the limit. Used as the soft target of
-// the approach; it lies under braking_speed() for the same d (up to the one-tick term, which the
-// hard envelope covers).
-double eased_braking_speed(double d, double a, double j) noexcept {
+// Largest speed toward a limit at distance d [rad] from which a joint moving at that speed for
+// one more tick of dt and then braking with a jerk-limited deceleration (ramped at j up to a,
+// eased out as a = sqrt(2·j·v)) stops at the limit: v·dt + D(v) <= d, where D is the distance
+// of the eased stop, D(v) = v^1.5 / (1.5·sqrt(2j)) up to v* = a²/(2j), then
+// D(v) = d* + (v² - v*²)/(2a). Since D(v) >= v²/(2a), this lies under braking_speed() for the
+// same d: following it never rides the hard envelope. Used as the soft target of the approach.
+double eased_braking_speed(double d, double a, double j, double dt) noexcept {
   if (!(d > 0.0) || !(a > 0.0) || !(j > 0.0)) {
     return 0.0;
   }
-  const double v_star = a * a / (2.0 * j);  // speed lost while the deceleration eases out
-  const double root = std::sqrt(2.0 * j);
-  const double d_star = (2.0 / 3.0) * v_star * std::sqrt(v_star) / root;
-  if (d <= d_star) {
-    return std::cbrt(std::pow(1.5 * d * root, 2.0));
+  const double v_star = a * a / (2.0 * j);
+  const double k = 1.0 / (1.5 * std::sqrt(2.0 * j));
+  const double d_star = k * v_star * std::sqrt(v_star);
+  const double ad = a * dt;
+  if (d >= v_star * dt + d_star) {
+    return -ad + std::sqrt(ad * ad + v_star * v_star + 2.0 * a * (d - d_star));
   }
-  return std::sqrt(v_star * v_star + 2.0 * a * (d - d_star));
+  // k·u³ + dt·u² = d with u = sqrt(v): Newton from above (the function is convex and
+  // increasing for u > 0, so the iterates decrease toward the root and stay above it).
+  double u = std::min(std::sqrt(v_star), std::cbrt(d / k));
+  for (int it = 0; it < 3; ++it) {
+    const double f = (k * u + dt) * u * u - d;
+    const double df = (3.0 * k * u + 2.0 * dt) * u;
+    if (!(df > 0.0)) {
+      break;
+    }
+    u -= f / df;
+  }
+  return u > 0.0 ? u * u : 0.0;
+}
+
+// Distance the deceleration toward a limit still needs to build up: a joint moving toward it
+// at v_toward with acceleration a_toward (positive: speeding toward it) must change that
+// acceleration at the jerk limit to the deceleration the eased envelope asks at this speed,
+// min(a, sqrt(2·j·v)), and covers about v·t_ramp meanwhile; this tick already takes one jerk
+// step of that ramp. A joint already decelerating along the envelope needs no reserve, so its
+// final approach is not cut short (no stop-and-creep), and the reserve does not flip with the
+// last jerk step (no accelerate-brake chatter).
+double ramp_reserve(double v_toward, double a_toward, double a, double j, double dt) noexcept {
+  if (!(v_toward > 0.0)) {
+    return 0.0;
+  }
+  const double a_env = std::min(a, std::sqrt(2.0 * j * v_toward));
+  const double t_ramp = (a_toward - j * dt + a_env) / j;
+  return t_ramp > 0.0 ? v_toward * t_ramp : 0.0;
+}
+
+// Distance of the eased stop from vmax, D(vmax) of eased_braking_speed() [rad]: beyond it plus
+// one tick at vmax, the soft envelope does not limit.
+double eased_free_distance(double vmax, double a, double j) noexcept {
+  if (!(vmax > 0.0) || !(a > 0.0) || !(j > 0.0)) {
+    return 0.0;
+  }
+  const double v_star = a * a / (2.0 * j);
+  const double d_star = (2.0 / 3.0) * v_star * std::sqrt(v_star) / std::sqrt(2.0 * j);
+  if (vmax <= v_star) {
+    return vmax * std::sqrt(vmax) / (1.5 * std::sqrt(2.0 * j));
+  }
+  return d_star + (vmax * vmax - v_star * v_star) / (2.0 * a);
 }
 
 bool joint_usable(const JointLimits& l, int i) noexcept {
@@ -52,18 +96,30 @@ bool dt_ok(double dt_s) noexcept {
 
 }  // namespace
 
-JointLimiter::JointLimiter(const JointLimits& limits) noexcept : limits_(limits) {}
+JointLimiter::JointLimiter(const JointLimits& limits) noexcept : limits_(limits) {
+  for (int i = 0; i < kJoints; ++i) {
+    const bool ok = joint_usable(limits_, i);
+    usable_[static_cast<std::size_t>(i)] = ok;
+    // Slightly enlarged so that rounding never lets the shortcut skip a binding envelope.
+    soft_free_m_(i) = ok ? eased_free_distance(limits_.qd_max_radps(i), limits_.qdd_max_radps2(i),
+                                               limits_.qddd_max_radps3(i)) *
+                                   (1.0 + 1e-9) +
+                               1e-12
+                         : 0.0;
+  }
+}
 
 void JointLimiter::reset(const Vec6& q_cmd_rad, const Vec6& qd_cmd_radps) noexcept {
   for (int i = 0; i < kJoints; ++i) {
     if (std::isfinite(q_cmd_rad(i))) {
       q_(i) = q_cmd_rad(i);
     }
-    const double vmax = joint_usable(limits_, i) ? limits_.qd_max_radps(i) : 0.0;
+    const double vmax = usable(i) ? limits_.qd_max_radps(i) : 0.0;
     const double v = std::isfinite(qd_cmd_radps(i)) ? qd_cmd_radps(i) : 0.0;
     qd_(i) = std::clamp(v, -vmax, vmax);
   }
   qdd_.setZero();
+  has_prev_target_ = false;
 }
 
 bool JointLimiter::stopped() const noexcept {
@@ -83,7 +139,7 @@ std::uint32_t JointLimiter::step(const Vec6& qd_desired_radps, double dt_s) noex
   // Uniform scaling to the speed limits keeps the direction of the joint motion.
   double scale = 1.0;
   for (int i = 0; i < kJoints; ++i) {
-    const double vmax = joint_usable(limits_, i) ? limits_.qd_max_radps(i) : 0.0;
+    const double vmax = usable(i) ? limits_.qd_max_radps(i) : 0.0;
     const double m = std::abs(v(i));
     if (m > vmax) {
       scale = std::min(scale, vmax / m);
@@ -108,53 +164,145 @@ std::uint32_t JointLimiter::apply(const Vec6& v_des, double dt_s, bool stopping)
   const JointLimits& l = limits_;
 
   // 1. Per-joint targets inside the speed limit and the braking envelope. The target uses a
-  //    "soft" envelope that reserves the distance covered while the deceleration ramps up at the
-  //    jerk limit, so that the approach to a limit is normally jerk-limited; the hard envelope
-  //    (without that reserve) is enforced at the end whatever the jerk.
+  //    "soft" envelope that reserves the distance covered while the deceleration still has to
+  //    ramp up at the jerk limit, so that the approach to a limit is normally jerk-limited; the
+  //    hard envelope (without that reserve) is enforced at the end whatever the jerk.
   Vec6 target;
   Vec6 lo_hard;
   Vec6 hi_hard;
   for (int i = 0; i < kJoints; ++i) {
-    if (!joint_usable(l, i)) {
+    if (!usable(i)) {
       target(i) = lo_hard(i) = hi_hard(i) = 0.0;
       continue;
     }
     const double vmax = l.qd_max_radps(i);
     const double a = l.qdd_max_radps2(i);
-    const double ramp_s = a / l.qddd_max_radps3(i);
+    const double jerk = l.qddd_max_radps3(i);
     const double d_up = l.q_max_rad(i) - q_(i);
     const double d_lo = q_(i) - l.q_min_rad(i);
-    hi_hard(i) = std::min(vmax, braking_speed(d_up, a, dt_s));
-    lo_hard(i) = -std::min(vmax, braking_speed(d_lo, a, dt_s));
-    const double reserve = std::abs(qd_(i)) * ramp_s;
-    const double jerk = l.qddd_max_radps3(i);
-    const double hi_soft = std::min(hi_hard(i), eased_braking_speed(d_up - reserve, a, jerk));
-    const double lo_soft = std::max(lo_hard(i), -eased_braking_speed(d_lo - reserve, a, jerk));
+    // Far from a limit both envelopes exceed vmax; skip the roots (the common case).
+    const double d_free = vmax * dt_s + vmax * vmax / (2.0 * a);
+    const double reserve_up = ramp_reserve(qd_(i), qdd_(i), a, jerk, dt_s);
+    const double reserve_lo = ramp_reserve(-qd_(i), -qdd_(i), a, jerk, dt_s);
+    double hi_soft = vmax;
+    double lo_soft = -vmax;
+    hi_hard(i) = vmax;
+    lo_hard(i) = -vmax;
+    if (d_up < d_free || d_up - reserve_up - vmax * dt_s < soft_free_m_(i)) {
+      hi_hard(i) = std::min(vmax, braking_speed(d_up, a, dt_s));
+      hi_soft = std::min(hi_hard(i), eased_braking_speed(d_up - reserve_up, a, jerk, dt_s));
+    }
+    if (d_lo < d_free || d_lo - reserve_lo - vmax * dt_s < soft_free_m_(i)) {
+      lo_hard(i) = -std::min(vmax, braking_speed(d_lo, a, dt_s));
+      lo_soft = std::max(lo_hard(i), -eased_braking_speed(d_lo - reserve_lo, a, jerk, dt_s));
+    }
     target(i) = std::clamp(v_des(i), lo_soft, hi_soft);
     if (target(i) != v_des(i)) {
       flags |= kLimitPosition;
     }
   }
 
-  // 2. Acceleration toward the target: a_want = c·(target - q̇), one scalar c for all joints so
-  //    that the change of q̇ keeps its direction. c is capped by the acceleration limits
-  //    (A = min a_i/|Δ_i|) and by the jerk-limited easing into the target
-  //    (a <= sqrt(2·j·|Δ|) per joint, i.e. c <= sqrt(2·J), J = min j_i/|Δ_i|).
-  const Vec6 delta = target - qd_;
+  // Acceleration of the target itself (of its last two values), scaled into the acceleration
+  // limits with its direction kept. A stop has a fixed target.
+  Vec6 a_target = Vec6::Zero();
+  const bool moving_target = !stopping && has_prev_target_;
+  if (moving_target) {
+    a_target = (target - prev_target_) / dt_s;
+    double s = 1.0;
+    for (int i = 0; i < kJoints; ++i) {
+      const double m = std::abs(a_target(i));
+      if (usable(i) && m > l.qdd_max_radps2(i)) {
+        s = std::min(s, l.qdd_max_radps2(i) / m);
+      }
+    }
+    a_target *= s;
+  } else if (stopping) {
+    has_prev_target_ = false;
+  }
+
+  // 2. Transparent when the target is reachable this tick: the acceleration and the change of
+  //    acceleration it needs are both inside the limits. The target is then the output, bit
+  //    for bit, and no flag is raised; nothing below may act (the target is already inside
+  //    every envelope, and braking at the acceleration limit stays possible from it).
+  //    One more condition can only bind when the state is off the target's previous value (the
+  //    end of a limited stretch, or a stop): landing on the target must leave an acceleration
+  //    from which the jerk limit can return to the target's own acceleration (zero for a fixed
+  //    or new target) next tick, or a greedy jump onto a target that has stopped would force a
+  //    jerk step. While the target is being tracked, that acceleration is exactly the one
+  //    needed and the condition holds identically.
+  const Vec6 err = target - qd_;
+  bool reachable = true;
+  for (int i = 0; i < kJoints && reachable; ++i) {
+    if (!usable(i)) {
+      continue;
+    }
+    const double a_req = err(i) / dt_s;
+    const double j_max = l.qddd_max_radps3(i);
+    reachable = std::abs(a_req) <= l.qdd_max_radps2(i) &&
+                std::abs(a_req - qdd_(i)) / dt_s <= j_max &&
+                std::abs(a_req - a_target(i)) / dt_s <= j_max;
+  }
+  if (!stopping) {
+    prev_target_ = target;
+    has_prev_target_ = true;
+  }
+
+  Vec6 v_new = target;
+  if (!reachable) {
+    flags |= limited(target, a_target, lo_hard, hi_hard, dt_s, stopping, v_new);
+  }
+
+  // 3. Integrate. A joint inside its range stays inside despite rounding.
+  for (int i = 0; i < kJoints; ++i) {
+    const double q_prev = q_(i);
+    double q = q_prev + v_new(i) * dt_s;
+    if (usable(i)) {
+      if (q_prev <= l.q_max_rad(i)) {
+        q = std::min(q, l.q_max_rad(i));
+      }
+      if (q_prev >= l.q_min_rad(i)) {
+        q = std::max(q, l.q_min_rad(i));
+      }
+    }
+    q_(i) = q;
+  }
+  qdd_ = (v_new - qd_) / dt_s;
+  qd_ = v_new;
+  return flags;
+}
+
+std::uint32_t JointLimiter::limited(const Vec6& target, const Vec6& a_target, const Vec6& lo_hard,
+                                    const Vec6& hi_hard, double dt_s, bool stopping,
+                                    Vec6& v_new) const noexcept {
+  std::uint32_t flags = 0;
+  const JointLimits& l = limits_;
+  // Relative to a target that keeps accelerating at a_target, the state is `gap` behind after
+  // this tick if it matches that acceleration: a = a_target + c·gap closes the gap with one
+  // scalar c for all joints (c = 1/dt reaches the target), so the change relative to the target
+  // keeps its direction. c is capped by the acceleration limits (a within ±a_max per joint) and
+  // by the jerk-limited easing into the target (the relative acceleration c·|gap_i| can be
+  // ramped to zero at the jerk limit before the gap closes), so it does not overshoot.
+  const Vec6 gap = target - qd_ - a_target * dt_s;
   double acc_path = kInf;
   double jerk_path = kInf;
   for (int i = 0; i < kJoints; ++i) {
-    const double m = std::abs(delta(i));
-    if (m > 0.0 && joint_usable(l, i)) {
-      acc_path = std::min(acc_path, l.qdd_max_radps2(i) / m);
+    const double m = std::abs(gap(i));
+    if (m > 0.0 && usable(i)) {
+      const double a_max = l.qdd_max_radps2(i);
+      const double room = gap(i) > 0.0 ? a_max - a_target(i) : a_max + a_target(i);
+      acc_path = std::min(acc_path, std::max(room, 0.0) / m);
       jerk_path = std::min(jerk_path, l.qddd_max_radps3(i) / m);
     }
   }
   const double c_tick = 1.0 / dt_s;
-  // Discrete form of the easing: ramping a down to zero at the jerk limit over whole ticks
-  // covers up to a²/(2j) + a·dt of speed change, so a <= -j·dt + sqrt((j·dt)² + 2·j·|Δ|).
-  const double jdt = jerk_path * dt_s;
-  const double c_ease = -jdt + std::sqrt(jdt * jdt + 2.0 * jerk_path);
+  // Discrete form of the easing: ramping the relative acceleration r down to zero at the jerk
+  // limit over whole ticks covers up to r²/(2j) + r·dt of the gap, so
+  // r <= -j·dt + sqrt((j·dt)² + 2·j·|gap|); in path units J = min j_i/|gap_i|.
+  double c_ease = kInf;
+  if (jerk_path < kInf) {
+    const double jdt = jerk_path * dt_s;
+    c_ease = -jdt + std::sqrt(jdt * jdt + 2.0 * jerk_path);
+  }
   const double c = std::min({c_tick, acc_path, c_ease});
   if (acc_path < c_tick) {
     flags |= kLimitAccel;
@@ -162,32 +310,36 @@ std::uint32_t JointLimiter::apply(const Vec6& v_des, double dt_s, bool stopping)
   if (c_ease < std::min(c_tick, acc_path)) {
     flags |= kLimitJerk;
   }
+  const Vec6 a_want = a_target + c * gap;
 
-  Vec6 v_new;
+  // Jerk (soft): the change of acceleration is scaled uniformly into the jerk box, so that all
+  // joints ramp in proportion (the joint path is kept on starts and stops).
+  const Vec6 da = a_want - qdd_;
+  double s = 1.0;
   for (int i = 0; i < kJoints; ++i) {
-    if (!joint_usable(l, i)) {
+    const double m = std::abs(da(i));
+    const double box = l.qddd_max_radps3(i) * dt_s;
+    if (usable(i) && m > box) {
+      s = std::min(s, box / m);
+    }
+  }
+  if (s < 1.0) {
+    flags |= kLimitJerk;
+  }
+
+  for (int i = 0; i < kJoints; ++i) {
+    if (!usable(i)) {
       v_new(i) = 0.0;
       continue;
     }
     const double a_max = l.qdd_max_radps2(i);
-    const double a_prev = qdd_(i);
-    const double a_want = c * delta(i);
-    // Jerk box (soft). The rate is path-scaled, J·|Δ_i|, so that all joints ramp in proportion
-    // (the path is kept on starts and stops). Lowering |a| may go faster when the joint carries
-    // more acceleration than its share (a joint whose target stopped moving), up to its limit.
-    const bool lowering = (a_want - a_prev) * a_prev < 0.0;
-    double share = std::abs(delta(i));
-    if (lowering && c_ease > 0.0) {
-      share = std::max(share, std::abs(a_prev) / c_ease);
+    double a = qdd_(i) + s * da(i);
+    if (std::abs(a) > a_max) {
+      a = std::clamp(a, -a_max, a_max);
+      flags |= kLimitAccel;
     }
-    const double rate = std::min(l.qddd_max_radps3(i), jerk_path * share);
-    double a = std::clamp(a_want, a_prev - rate * dt_s, a_prev + rate * dt_s);
-    if (a != a_want) {
-      flags |= kLimitJerk;
-    }
-    a = std::clamp(a, -a_max, a_max);
     double v = qd_(i) + a * dt_s;
-    // Never overshoot the target speed (the jerk box gives way): no bounce at a limit, no creep.
+    // Never overshoot the target speed (the jerk limit gives way): no bounce at a limit, no creep.
     if ((qd_(i) <= target(i) && v > target(i)) || (qd_(i) >= target(i) && v < target(i))) {
       v = target(i);
       flags |= kLimitJerk;
@@ -206,23 +358,6 @@ std::uint32_t JointLimiter::apply(const Vec6& v_des, double dt_s, bool stopping)
     }
     v_new(i) = v;
   }
-
-  // 3. Integrate. A joint inside its range stays inside despite rounding.
-  for (int i = 0; i < kJoints; ++i) {
-    const double q_prev = q_(i);
-    double q = q_prev + v_new(i) * dt_s;
-    if (joint_usable(l, i)) {
-      if (q_prev <= l.q_max_rad(i)) {
-        q = std::min(q, l.q_max_rad(i));
-      }
-      if (q_prev >= l.q_min_rad(i)) {
-        q = std::max(q, l.q_min_rad(i));
-      }
-    }
-    q_(i) = q;
-  }
-  qdd_ = (v_new - qd_) / dt_s;
-  qd_ = v_new;
   return flags;
 }
 

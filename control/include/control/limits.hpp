@@ -9,6 +9,7 @@
 //
 // Real-time safety: everything here is allocation-free, exception-free and lock-free after
 // construction.
+#include <array>
 #include <cstdint>
 
 #include "control/cr10_model.hpp"
@@ -57,14 +58,19 @@ class JointLimiter {
   void reset(const Vec6& q_cmd_rad, const Vec6& qd_cmd_radps = Vec6::Zero()) noexcept;
 
   //! One tick: desired joint speed in, limited speed applied and integrated, q_cmd += q̇·dt.
-  //! Order: uniform scaling to the speed limits (direction kept); uniform scaling of the speed
-  //! change to the acceleration limits (direction of the change kept); per joint, the jerk
-  //! limit (soft) and the braking envelope |q̇| <= -a·dt + sqrt((a·dt)² + 2·a·d) toward each
-  //! position limit at distance d (hard; moving away is always allowed).
+  //! Transparent inside the limits: when the desired q̇ is within the speed limits and inside
+  //! the braking envelopes, and reaching it this tick needs |Δq̇|/dt <= qdd_max and
+  //! |Δq̇/dt - q̈_prev|/dt <= qddd_max on every joint, the output is exactly the desired q̇ and
+  //! the mask is 0. Otherwise, in order: uniform scaling to the speed limits (direction kept);
+  //! per joint, the braking envelope |q̇| <= -a·dt + sqrt((a·dt)² + 2·a·d) toward each position
+  //! limit at distance d (hard; moving away is always allowed); the speed change, relative to the
+  //! desired motion's own acceleration, scaled uniformly into the acceleration limits and eased
+  //! into the target so as not to overshoot it; the change of acceleration scaled uniformly into
+  //! the jerk limits (soft).
   //! A non-finite q̇ entry makes the whole desired q̇ zero (flag kLimitInputRejected); a
   //! non-finite or out-of-range dt changes nothing and returns kLimitInputRejected.
   //! @param qd_desired_radps [rad/s]; @param dt_s tick period, (0, kMaxDt_s] [s].
-  //! @return LimitFlag mask.
+  //! @return LimitFlag mask (0: the desired q̇ was applied unchanged).
   [[nodiscard]] std::uint32_t step(const Vec6& qd_desired_radps, double dt_s) noexcept;
 
   //! Controlled stop tick: scales the commanded q̇ down along its current direction (the joint
@@ -85,13 +91,22 @@ class JointLimiter {
   [[nodiscard]] const JointLimits& limits() const noexcept { return limits_; }
 
  private:
-  // Clamps v_des per joint into the admissible interval; updates the state. Returns flags.
-  std::uint32_t apply(const Vec6& v_des, double dt_s, bool use_jerk) noexcept;
+  // Admissible target, pass-through or limited move; updates the state. Returns flags.
+  std::uint32_t apply(const Vec6& v_des, double dt_s, bool stopping) noexcept;
+  // The limited move toward `target` (step 2 of step()); writes v_new. Returns flags.
+  std::uint32_t limited(const Vec6& target, const Vec6& a_target, const Vec6& lo_hard,
+                        const Vec6& hi_hard, double dt_s, bool stopping,
+                        Vec6& v_new) const noexcept;
+  [[nodiscard]] bool usable(int i) const noexcept { return usable_[static_cast<std::size_t>(i)]; }
 
   JointLimits limits_;
+  std::array<bool, kJoints> usable_{};  // joint has finite, positive limits (else never moves)
+  Vec6 soft_free_m_ = Vec6::Zero();     // distance beyond which the eased envelope is >= vmax
   Vec6 q_ = Vec6::Zero();
   Vec6 qd_ = Vec6::Zero();
   Vec6 qdd_ = Vec6::Zero();
+  Vec6 prev_target_ = Vec6::Zero();  // last tick's admissible target, for its acceleration
+  bool has_prev_target_ = false;
 };
 
 //! Workspace box on a Cartesian velocity command, applied before IK. For each axis, the velocity

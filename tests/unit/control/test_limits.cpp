@@ -346,3 +346,223 @@ TEST_CASE("workspace box: pushing out near a face is removed, moving back in is 
   box.margin_m = 0.7;
   CHECK(box.validate() != nullptr);
 }
+
+namespace {
+
+// Smooth joint speeds v_i(t) = A_i cos(w_i t) + B_i sin(2 w_i t) / 2 with seeded amplitudes and
+// rates. At t = 0 the acceleration is B_i·w_i, so the caller chooses B = 0 to start on a state
+// that reset() can represent (q̈ = 0).
+struct SmoothJointMotion {
+  Vec6 amp_a;
+  Vec6 amp_b;
+  Vec6 w_radps;
+
+  Vec6 qd(double t) const {
+    Vec6 v;
+    for (int i = 0; i < kJoints; ++i) {
+      v(i) = amp_a(i) * std::cos(w_radps(i) * t) + 0.5 * amp_b(i) * std::sin(2.0 * w_radps(i) * t);
+    }
+    return v;
+  }
+};
+
+SmoothJointMotion random_smooth_motion(std::mt19937_64& rng, bool start_accel) {
+  // |v| <= 0.45 rad/s, |a| <= (0.35 + 0.2)·2.5 = 1.4 rad/s², |jerk| <= (0.35 + 0.4)·6.25 =
+  // 4.7 rad/s³: inside the test limits (>= 0.8, 1.5, 15) and the CR10 teleoperation limits
+  // (1, 2, 20).
+  std::uniform_real_distribution<double> amp(0.1, 0.35);
+  std::uniform_real_distribution<double> amp_b(0.1, 0.2);
+  std::uniform_real_distribution<double> w(1.0, 2.5);
+  SmoothJointMotion m;
+  for (int i = 0; i < kJoints; ++i) {
+    m.amp_a(i) = amp(rng);
+    m.amp_b(i) = start_accel ? amp_b(rng) : 0.0;
+    m.w_radps(i) = w(rng);
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("a smooth joint motion inside every limit passes through bit-exactly, no flag",
+          "[limits][transparent]") {
+  const JointLimits limits[] = {free_limits(), cr10::control::default_cr10_model().limits};
+  std::mt19937_64 rng(0x5EEDULL);
+  for (const JointLimits& l : limits) {
+    for (const double dt : {kDt, 0.001, 0.02}) {
+      for (int trial = 0; trial < 5; ++trial) {
+        INFO("dt " << dt << " trial " << trial);
+        const SmoothJointMotion m = random_smooth_motion(rng, false);
+        JointLimiter lim(l);
+        Vec6 q0;
+        q0 << 0.0, 0.3296, -1.3436, -0.3643, 1.6134, 0.0;
+        lim.reset(q0, m.qd(0.0));
+        Vec6 q = q0;
+        int flagged = 0;
+        int changed = 0;
+        const int n = static_cast<int>(10.0 / dt);
+        for (int k = 1; k <= n; ++k) {
+          const Vec6 want = m.qd(k * dt);
+          flagged += lim.step(want, dt) != 0U ? 1 : 0;
+          changed += lim.qd_cmd_radps() == want ? 0 : 1;  // bit-exact comparison
+          q += want * dt;
+        }
+        CHECK(flagged == 0);
+        CHECK(changed == 0);
+        CHECK((lim.q_cmd_rad() - q).norm() == 0.0);
+      }
+    }
+  }
+}
+
+TEST_CASE("after a start that needs too much jerk, the limiter catches up and is transparent",
+          "[limits][transparent]") {
+  const JointLimits l = free_limits();
+  std::mt19937_64 rng(77);
+  for (int trial = 0; trial < 10; ++trial) {
+    // Starting at rest on a motion that is already accelerating: the first ticks are limited.
+    const SmoothJointMotion m = random_smooth_motion(rng, true);
+    JointLimiter lim(l);
+    lim.reset(Vec6::Zero(), m.qd(0.0));
+    int last_flagged = -1;
+    int inexact_unflagged = 0;
+    const int n = 1000;
+    for (int k = 1; k <= n; ++k) {
+      const Vec6 want = m.qd(k * kDt);
+      const std::uint32_t flags = lim.step(want, kDt);
+      if (k == 1) {
+        CHECK((flags & cr10::control::kLimitJerk) != 0U);
+      }
+      if (flags != 0U) {
+        last_flagged = k;
+      } else if (lim.qd_cmd_radps() != want) {
+        ++inexact_unflagged;
+      }
+    }
+    CHECK(last_flagged > 0);
+    CHECK(last_flagged * kDt < 0.5);  // caught up within half a second, exact from then on
+    CHECK(inexact_unflagged == 0);    // a tick without a flag is always the desired speed
+  }
+}
+
+TEST_CASE("a speed step needing more than the acceleration limit is limited and flagged",
+          "[limits]") {
+  const JointLimits l = free_limits();
+  JointLimiter lim(l);
+  Vec6 cruise;
+  cruise << 0.2, -0.1, 0.3, 0.0, 0.5, -0.4;
+  lim.reset(Vec6::Zero(), cruise);
+  REQUIRE(lim.step(cruise, kDt) == 0U);
+  // +0.6 rad/s on joint 0 within one tick: 75 rad/s² against 2 rad/s².
+  Vec6 want = cruise;
+  want(0) += 0.6;
+  std::uint32_t all = 0;
+  int k = 0;
+  Vec6 a_prev = lim.qdd_cmd_radps2();
+  for (; k < 200; ++k) {
+    const std::uint32_t flags = lim.step(want, kDt);
+    all |= flags;
+    const Vec6& a = lim.qdd_cmd_radps2();
+    for (int i = 0; i < kJoints; ++i) {
+      CHECK(std::abs(a(i)) <= l.qdd_max_radps2(i) + kSlack);
+      CHECK(std::abs(a(i) - a_prev(i)) <= l.qddd_max_radps3(i) * kDt + kSlack);
+    }
+    a_prev = a;
+    if (k == 0) {
+      CHECK(flags != 0U);
+      CHECK(lim.qd_cmd_radps()(0) < want(0));
+    }
+    if (flags == 0U) {
+      break;
+    }
+  }
+  CHECK((all & kLimitAccel) != 0U);
+  CHECK((all & cr10::control::kLimitJerk) != 0U);
+  // 0.6 rad/s at 2 rad/s² takes at least 0.3 s; with the jerk ramps about 0.4 s.
+  CHECK(k * kDt > 0.3);
+  CHECK(k * kDt < 0.6);
+  CHECK(lim.qd_cmd_radps() == want);
+  // Only the joint that was asked to change did: the change kept its direction.
+  for (int i = 1; i < kJoints; ++i) {
+    CHECK(lim.qd_cmd_radps()(i) == cruise(i));
+  }
+}
+
+TEST_CASE("the final approach to a joint limit is prompt, monotone and jerk-limited", "[limits]") {
+  const JointLimits l = test_limits();
+  for (int i = 0; i < kJoints; ++i) {
+    for (const double dir : {1.0, -1.0}) {
+      INFO("joint " << i << " direction " << dir);
+      JointLimiter lim(l);
+      Vec6 q0 = 0.5 * (l.q_min_rad + l.q_max_rad);
+      q0(i) = dir > 0 ? l.q_min_rad(i) : l.q_max_rad(i);
+      lim.reset(q0);
+      Vec6 qd = Vec6::Zero();
+      qd(i) = dir * 10.0 * l.qd_max_radps(i);
+      const double limit = dir > 0 ? l.q_max_rad(i) : l.q_min_rad(i);
+      int k_near = -1;
+      int k_arrived = -1;
+      double speed_prev = 0.0;
+      double a_prev = 0.0;
+      int speed_rises = 0;
+      double jerk_max = 0.0;
+      for (int k = 0; k < 3000 && k_arrived < 0; ++k) {
+        (void)lim.step(qd, kDt);
+        const double d = dir * (limit - lim.q_cmd_rad()(i));
+        const double speed = dir * lim.qd_cmd_radps()(i);
+        const double a = lim.qdd_cmd_radps2()(i);
+        if (k_near < 0 && d < 0.01) {
+          k_near = k;
+        }
+        if (k_near >= 0) {
+          speed_rises += speed > speed_prev ? 1 : 0;
+          jerk_max = std::max(jerk_max, std::abs(a - a_prev) / kDt);
+        }
+        if (lim.qd_cmd_radps().isZero() && d < 1e-9) {
+          k_arrived = k;
+        }
+        speed_prev = speed;
+        a_prev = a;
+      }
+      REQUIRE(k_near >= 0);
+      REQUIRE(k_arrived >= 0);
+      // The eased stop from the speed at 10 mrad takes about 0.1-0.2 s; no creeping at the end.
+      CHECK((k_arrived - k_near) * kDt < 0.3);
+      CHECK(speed_rises == 0);
+      CHECK(jerk_max <= l.qddd_max_radps3(i) * (1.0 + 1e-9));
+    }
+  }
+}
+
+TEST_CASE("a controlled stop from any motion reaches exactly zero speed in bounded time",
+          "[limits]") {
+  const JointLimits l = free_limits();
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    JointLimiter lim(l);
+    lim.reset(Vec6::Zero());
+    Vec6 want;
+    for (int i = 0; i < kJoints; ++i) {
+      want(i) = u(rng) * l.qd_max_radps(i);
+    }
+    // Stop at a random moment of the speed-up, often while still accelerating.
+    const int run = 1 + static_cast<int>(100 * (0.5 + 0.5 * u(rng)));
+    for (int k = 0; k < run; ++k) {
+      (void)lim.step(want, kDt);
+    }
+    Vec6 qd_prev = lim.qd_cmd_radps();
+    int k = 0;
+    for (; k < 1000 && !lim.qd_cmd_radps().isZero(); ++k) {
+      (void)lim.step_stop(kDt);
+      for (int i = 0; i < kJoints; ++i) {
+        CHECK(std::abs(lim.qd_cmd_radps()(i)) <= std::abs(qd_prev(i)));
+        CHECK(std::abs(lim.qdd_cmd_radps2()(i)) <= l.qdd_max_radps2(i) + kSlack);
+      }
+      qd_prev = lim.qd_cmd_radps();
+    }
+    CHECK(lim.qd_cmd_radps().isZero());
+    CHECK(lim.stopped());
+    CHECK(k * kDt < 1.5);
+  }
+}
