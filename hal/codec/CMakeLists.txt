@@ -5,6 +5,8 @@ add_library(hal_codec STATIC
   src/dobot_request.cpp
   src/dobot_frame.cpp
   src/gamepad_decoder.cpp
+  src/canopen.cpp
+  src/canopen_config.cpp
 )
 target_include_directories(hal_codec PUBLIC include)
 target_link_libraries(hal_codec PUBLIC hal_api)
