@@ -1,0 +1,133 @@
+#pragma once
+// CanopenLink: RobotLink to six CiA 402 drives in cyclic synchronous position mode (mode 8) over
+// a CAN bus (SocketCAN, or any CanTransport).
+//
+// Bring-up in activate() (docs/canopen.md): NMT reset communication and boot-up of every node;
+// SDO: heartbeat producer 0x1017, modes of operation 0x6060 = 8, interpolation period 0x60C2,
+// optionally the RPDO/TPDO COB-IDs, transmission type and mappings; read back 0x6061; NMT start;
+// controlword 0x06, 0x07, 0x0F on consecutive SYNC cycles (a fault is reset first with a rising
+// edge of bit 7) with the target position copied from the actual position. Then every SYNC
+// period: one RPDO per node (controlword, target position in counts), SYNC; the drives answer
+// with a TPDO (statusword, actual position, torque). Heartbeats and TPDO ages are monitored;
+// a lost heartbeat or TPDO, a drive leaving Operation Enabled or NMT Operational, an EMCY, a
+// bus-off error frame or a transport error latch a fault until activate() succeeds again.
+// After a fault the link keeps streaming the core's commands to the drives that still follow
+// them, so the controlled stop is executed by the healthy axes.
+//
+// Threads (Mode::kThreaded, deployment): one I/O thread owns the transport; it wakes on
+// received frames and on absolute SYNC deadlines (every sync_every_n_ticks * tick_period_s).
+// read() and write() only touch wait-free slots (platform Seqlock) and atomics.
+// Mode::kLockstep (host tests): no thread; read() receives and monitors at the tick's time,
+// every N-th write() sends the RPDOs and the SYNC, and activate() advances the world through a
+// pump callback. A run is then a pure function of its inputs.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "hal/can_transport.hpp"
+#include "hal/robot_link.hpp"
+#include "hal_codec/canopen_config.hpp"
+
+namespace cr10::hal {
+
+//! Why the link latched a fault.
+enum class CanLinkFault : std::uint8_t {
+  kNone = 0,
+  kHeartbeatLost,  //!< a node's heartbeat is older than heartbeat_timeout_s
+  kPdoTimeout,     //!< a node's TPDO is older than pdo_timeout_s
+  kDriveFault,     //!< a drive's statusword shows Fault / Fault Reaction Active
+  kDriveDisabled,  //!< a drive left Operation Enabled without a fault
+  kNmtState,       //!< a node left NMT Operational (heartbeat state) or rebooted
+  kEmergency,      //!< a node sent an EMCY with a non-zero error code
+  kBusOff,         //!< an error frame reported bus off
+  kTransport,      //!< the transport failed (interface down, peer closed)
+  kBadCommand,     //!< write() got a joint target that is non-finite or beyond the counts range
+};
+[[nodiscard]] const char* to_string(CanLinkFault f) noexcept;
+
+//! Counters; monotonic since construction. Read from any thread.
+struct CanopenLinkStats {
+  std::uint64_t syncs = 0;           //!< SYNC frames sent
+  std::uint64_t rpdos = 0;           //!< RPDO frames sent
+  std::uint64_t tpdos = 0;           //!< TPDO frames received
+  std::uint64_t feedbacks = 0;       //!< complete feedback sets published (all six TPDOs)
+  std::uint64_t heartbeats = 0;      //!< heartbeat / boot-up frames received
+  std::uint64_t emcys = 0;           //!< EMCY frames received
+  std::uint64_t error_frames = 0;    //!< CAN error frames received
+  std::uint64_t sdo_requests = 0;    //!< SDO requests sent
+  std::uint64_t tx_full = 0;         //!< frames dropped because the transmit queue was full
+  std::uint64_t stale_commands = 0;  //!< SYNC cycles that re-sent the previous target
+  std::uint64_t link_faults = 0;     //!< faults latched
+  std::uint64_t activations = 0;     //!< successful activate() calls
+};
+
+class CanopenLink final : public RobotLink {
+ public:
+  enum class Mode : std::uint8_t { kThreaded, kLockstep };
+  //! Lockstep only: lets the bus peers run, advances the test clock one step and returns the
+  //! new monotonic time [ns]. Called by activate() (and deactivate()) between bring-up steps.
+  using Pump = std::function<std::int64_t()>;
+
+  //! Threaded, over SocketCAN on cfg.interface (opened by init()). No I/O here.
+  explicit CanopenLink(canopen::CanopenConfig cfg);
+  //! Over `transport` (e.g. a SocketpairTransport end) in `mode`. No I/O here.
+  CanopenLink(canopen::CanopenConfig cfg, std::unique_ptr<CanTransport> transport, Mode mode);
+  ~CanopenLink() override;
+  CanopenLink(const CanopenLink&) = delete;
+  CanopenLink& operator=(const CanopenLink&) = delete;
+
+  //! Lockstep: sets the pump activate() uses. Main thread, before activate().
+  void set_pump(Pump pump);
+
+  //! Validates the configuration, opens the SocketCAN interface if no transport was given
+  //! (receive filters for the nodes' heartbeat, EMCY, SDO and TPDO COB-IDs; error frames on)
+  //! and starts the I/O thread (threaded mode). Main thread. False with a message on failure
+  //! ("no kernel CAN support", "interface 'can0' does not exist", "link.can.<key>: ...").
+  [[nodiscard]] bool init(std::string& error) override;
+
+  //! The bring-up sequence of the file comment; clears a latched fault and resets faulted
+  //! drives. Blocking (threaded: real time; lockstep: through the pump), at most
+  //! bootup_timeout_s + 48 sdo_timeout_s + bootup_timeout_s + enable_timeout_s. False with a
+  //! message naming the node, the joint and the step on failure.
+  [[nodiscard]] bool activate(std::string& error) override;
+
+  //! Latest complete feedback (SI units: q from 0x6064 counts, qd from 0x606C if mapped else
+  //! from successive positions, tau from 0x6077 per mille of rated torque), mode kEnable while
+  //! streaming. kNoData before the first feedback; kNotReady when not activated; kDisconnected
+  //! after a heartbeat/TPDO timeout, bus off or transport failure; kFault after a drive fault,
+  //! EMCY, NMT change or bad command. Tick thread, wait-free, no allocation. Lockstep: receives
+  //! and monitors at `now_ns` first.
+  [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
+
+  //! Hands the command to the SYNC cycle (threaded: wait-free slot; the I/O thread sends the
+  //! newest one at each SYNC, and re-sends the previous target when no newer command arrived).
+  //! Lockstep: every N-th call sends the RPDOs and the SYNC at cmd.tick_time_ns.
+  //! sent_time_ns = cmd.tick_time_ns. kNotReady before activate(); after a fault kFault /
+  //! kDisconnected (the command is still forwarded to the drives that follow it).
+  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
+                                   std::int64_t& sent_time_ns) noexcept override;
+
+  //! Stops streaming: Disable Operation (0x07) to every node on the next cycle. Idempotent.
+  void deactivate() noexcept override;
+
+  //! "can:IFACE" (or "can:" + the transport's name).
+  [[nodiscard]] const char* name() const noexcept override;
+
+  //! Stops the I/O thread and closes the transport. Idempotent; also done by the destructor.
+  void shutdown() noexcept;
+
+  [[nodiscard]] CanopenLinkStats stats() const noexcept;   //!< any thread
+  [[nodiscard]] CanLinkFault fault() const noexcept;       //!< latched fault; any thread
+  [[nodiscard]] std::uint8_t fault_node() const noexcept;  //!< node of the fault, 0 if none
+  [[nodiscard]] bool armed() const noexcept;               //!< streaming in Operation Enabled
+  //! A message describing the last fault or failure (empty if none). Main thread.
+  [[nodiscard]] std::string last_error() const;
+  [[nodiscard]] const canopen::CanopenConfig& config() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cr10::hal
