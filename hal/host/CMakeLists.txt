@@ -6,6 +6,7 @@ add_library(hal_host STATIC
   src/cr10_plant.cpp
   src/sim_robot_link.cpp
   src/dobot_controller_sim.cpp
+  src/cia402_drive_sim.cpp
 )
 target_include_directories(hal_host PUBLIC include)
 target_link_libraries(hal_host PUBLIC hal_api hal_codec control PRIVATE platform)
