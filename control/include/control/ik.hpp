@@ -38,11 +38,34 @@ struct DlsResult {
 //! RT-safe.
 [[nodiscard]] Vec6 dls_solve(const Mat6& J, const Vec6& twist, double lambda) noexcept;
 
-//! Adaptive DLS. Estimates sigma_min of J by inverse iteration on J J^T (a few iterations on the
-//! LDLT of J J^T + lambda_min^2 I, no SVD), then uses
+//! Adaptive DLS solver of the tick, with state: the singular direction of the last solve, which
+//! warm-starts the sigma_min estimate of the next one. Per solve: one L D L^T factorization of
+//! J J^T + lambda_min^2 I (no SVD), two inverse iterations on it from the previous direction for
+//! sigma_min, and the solve on the same factor; only when lambda rises above lambda_min (near a
+//! singularity) a second factorization with lambda^2. The damping is
 //!   lambda^2 = lambda_min^2 + (lambda_max^2 - lambda_min^2) * (1 - (s/s_th)^2)^2   for s < s_th,
 //!   lambda   = lambda_min                                                       otherwise,
-//! which is C1-continuous in s and bounded in [lambda_min, lambda_max]. RT-safe.
+//! C1-continuous in s and bounded in [lambda_min, lambda_max]. The estimate s is a Rayleigh
+//! quotient, so never below the true sigma_min. A damping below 1e-6 is applied as 1e-6 (so
+//! that an exactly singular J still factors). RT-safe: no allocation, no exception.
+class DlsSolver {
+ public:
+  //! One solve: qd = J^T (J J^T + lambda^2 I)^-1 twist. J: geometric Jacobian (base frame,
+  //! linear rows first); twist [m/s; rad/s]. Returns ok = false and qd = 0 for non-finite input
+  //! or invalid parameters (the warm start is then kept).
+  [[nodiscard]] DlsResult solve(const Mat6& J, const Vec6& twist, const DlsParams& params) noexcept;
+  //! Forgets the warm start: the next solve estimates sigma_min from cold (more iterations).
+  //! Call when the commanded joints jump (re-enable from a measured state).
+  void reset() noexcept;
+
+ private:
+  Vec6 direction_ = Vec6::Zero();  // unit vector: last estimate of the least responsive twist
+  bool warm_ = false;
+};
+
+//! Stateless adaptive DLS: a fresh DlsSolver per call, so the sigma_min estimate starts cold
+//! (inverse iteration from two fixed vectors, five steps each). Same result contract as
+//! DlsSolver::solve. RT-safe.
 [[nodiscard]] DlsResult dls_adaptive(const Mat6& J, const Vec6& twist,
                                      const DlsParams& params) noexcept;
 

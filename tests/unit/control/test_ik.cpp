@@ -3,6 +3,8 @@
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -21,6 +23,7 @@ using cr10::control::dls_solve;
 using cr10::control::dls_solve_svd;
 using cr10::control::DlsParams;
 using cr10::control::DlsResult;
+using cr10::control::DlsSolver;
 using cr10::control::JointLimiter;
 using cr10::control::kJoints;
 using cr10::control::Mat6;
@@ -351,6 +354,7 @@ TEST_CASE("FK, Jacobian, DLS, planar task and limits allocate nothing per tick",
   cr10::control::WorkspaceBox box;
   std::uint32_t flags = 0;
   double sink = 0.0;
+  DlsSolver solver;
   cr10::test::AllocationScope scope;
   for (int k = 0; k < 2000; ++k) {
     Pose pose;
@@ -359,7 +363,8 @@ TEST_CASE("FK, Jacobian, DLS, planar task and limits allocate nothing per tick",
     Vec3 v(0.1 * std::cos(k * 0.01), 0.1 * std::sin(k * 0.01), 0.0);
     flags |= cr10::control::limit_to_workspace(pose.translation(), v, box, 1.0);
     const Vec6 twist = planar_task_twist(pose, hold, v(0), v(1), PlanarTaskParams{});
-    const DlsResult r = dls_adaptive(j, twist, DlsParams{});
+    const DlsResult r =
+        k % 2 == 0 ? solver.solve(j, twist, DlsParams{}) : dls_adaptive(j, twist, DlsParams{});
     flags |= k < 1500 ? lim.step(r.qd, kDt) : lim.step_stop(kDt);
     sink += r.lambda + cr10::control::forward_kinematics(model, lim.q_cmd_rad()).translation()(0);
   }
@@ -368,20 +373,117 @@ TEST_CASE("FK, Jacobian, DLS, planar task and limits allocate nothing per tick",
   (void)flags;
 }
 
+TEST_CASE("warm-started DLS solver tracks sigma_min along paths into singularities", "[ik]") {
+  const auto model = default_cr10_model();
+  const DlsParams p;
+  struct Case {
+    const char* name;
+    Vec6 q_sing;
+    int joint;
+  };
+  const Case cases[] = {{"wrist q5 = 0", wrist_singular_q(), 4},
+                        {"elbow stretched q3 = 0", elbow_singular_q(), 2},
+                        {"shoulder", shoulder_singular_q(), 2}};
+  std::mt19937_64 rng(31337);
+  const Vec6 twist = random_vec(rng, -0.2, 0.2);
+  for (const Case& c : cases) {
+    INFO(c.name);
+    DlsSolver solver;
+    int near = 0;
+    double max_lambda_step = 0.0;
+    double last_lambda = -1.0;
+    // 0.3 rad across the singular surface in 8 mrad steps (1 rad/s at 8 ms), with the other
+    // joints drifting too, so that the least responsive direction turns.
+    const Vec6 drift = random_vec(rng, -0.004, 0.004);
+    Vec6 q = c.q_sing;
+    q(c.joint) += 0.15;
+    for (int k = 0; k < 38; ++k) {
+      q(c.joint) -= 0.008;
+      q += drift;
+      const Mat6 j = cr10::control::tcp_jacobian(model, q);
+      const double s = sigma_min(j);
+      const DlsResult r = solver.solve(j, twist, p);
+      REQUIRE(r.ok);
+      CHECK(r.sigma_min_estimate >= s - 1e-9);
+      if (s < p.sigma_threshold && k > 0) {
+        ++near;
+        CHECK(r.sigma_min_estimate <= s * 1.05 + 1e-6);
+      }
+      CHECK(r.lambda >= p.lambda_min);
+      CHECK(r.lambda <= p.lambda_max);
+      const Vec6 expected = closed_form(j, twist, std::max(r.lambda, 1e-6));
+      CHECK((r.qd - expected).norm() <= 1e-8 * (1.0 + expected.norm()));
+      const DlsResult cold = dls_adaptive(j, twist, p);
+      CHECK(std::abs(r.lambda - cold.lambda) <= 0.05 * p.lambda_max);
+      if (last_lambda >= 0.0) {
+        max_lambda_step = std::max(max_lambda_step, std::abs(r.lambda - last_lambda));
+      }
+      last_lambda = r.lambda;
+    }
+    CHECK(near > 3);
+    CHECK(max_lambda_step < 0.5 * p.lambda_max);
+  }
+}
+
+TEST_CASE("warm-started DLS solver stays an upper bound on random joint paths", "[ik]") {
+  const auto model = default_cr10_model();
+  const DlsParams p;
+  std::mt19937_64 rng(4711);
+  int near = 0;
+  int loose = 0;
+  for (int path = 0; path < 40; ++path) {
+    DlsSolver solver;
+    Vec6 q = random_vec(rng, -3.0, 3.0);
+    if (path % 2 == 0) {
+      q(4) = 0.1;  // heads through the wrist singularity
+    }
+    const Vec6 qd = random_vec(rng, -0.5, 0.5);
+    for (int k = 0; k < 100; ++k) {
+      q += qd * kDt;
+      if (path % 2 == 0) {
+        q(4) -= 0.002;
+      }
+      const Mat6 j = cr10::control::tcp_jacobian(model, q);
+      const double s = sigma_min(j);
+      const DlsResult r = solver.solve(j, Vec6::Ones(), p);
+      REQUIRE(r.ok);
+      CHECK(r.sigma_min_estimate >= s - 1e-9);
+      if (s < p.sigma_threshold) {
+        ++near;
+        loose += r.sigma_min_estimate > s * 1.05 + 1e-6 ? 1 : 0;
+      }
+    }
+  }
+  CHECK(near > 200);
+  CHECK(loose <= near / 100);  // at most 1 % of the near-singular ticks over 5 %
+  DlsSolver solver;
+  CHECK_FALSE(solver.solve(Mat6::Identity(), Vec6::Constant(kNan), p).ok);
+  solver.reset();
+  CHECK(solver.solve(Mat6::Identity(), Vec6::Ones(), p).ok);
+}
+
 TEST_CASE("IK and limiter cost per tick", "[.bench]") {
   const auto model = default_cr10_model();
   Vec6 q;
   q << 0.0, 0.3296, -1.3436, -0.3643, 1.6134, 0.0;
   const Mat6 j = cr10::control::tcp_jacobian(model, q);
+  const Mat6 j_sing = cr10::control::tcp_jacobian(model, wrist_singular_q());
   Vec6 twist;
   twist << 0.1, -0.05, 0.0, 0.0, 0.0, 0.0;
   JointLimiter lim(model.limits);
   lim.reset(q);
+  DlsSolver solver;
   BENCHMARK("dls_solve (LDLT, fixed lambda)") {
     return dls_solve(j, twist, 0.01);
   };
-  BENCHMARK("dls_adaptive (sigma_min estimate + LDLT)") {
+  BENCHMARK("dls_adaptive (cold sigma_min estimate + Cholesky)") {
     return dls_adaptive(j, twist, DlsParams{});
+  };
+  BENCHMARK("DlsSolver::solve (warm sigma_min estimate + Cholesky)") {
+    return solver.solve(j, twist, DlsParams{});
+  };
+  BENCHMARK("DlsSolver::solve at a singularity (second factorization)") {
+    return solver.solve(j_sing, twist, DlsParams{});
   };
   BENCHMARK("dls_solve_svd (JacobiSVD)") {
     return dls_solve_svd(j, twist, 0.01);
@@ -389,4 +491,50 @@ TEST_CASE("IK and limiter cost per tick", "[.bench]") {
   BENCHMARK("JointLimiter::step") {
     return lim.step(0.3 * Vec6::Ones(), kDt);
   };
+}
+
+namespace {
+
+// Median over batches of the time per call [ns].
+template <class F>
+double median_ns(F&& f) {
+  constexpr int kBatches = 51;
+  constexpr int kCalls = 200;
+  std::array<double, kBatches> t{};
+  double sink = 0.0;
+  for (double& x : t) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < kCalls; ++k) {
+      sink += f(k);
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    x = std::chrono::duration<double, std::nano>(t1 - t0).count() / kCalls;
+  }
+  CHECK(std::isfinite(sink));
+  std::nth_element(t.begin(), t.begin() + kBatches / 2, t.end());
+  return t[kBatches / 2];
+}
+
+}  // namespace
+
+TEST_CASE("adaptive DLS is at least five times faster than the SVD variant", "[.bench]") {
+  const auto model = default_cr10_model();
+  std::mt19937_64 rng(5);
+  std::array<Mat6, 16> jac;
+  for (Mat6& m : jac) {
+    m = cr10::control::tcp_jacobian(model, random_vec(rng, -3.0, 3.0));
+  }
+  const Vec6 twist = random_vec(rng, -0.2, 0.2);
+  const DlsParams p;
+  DlsSolver solver;
+  auto idx = [](int k) { return static_cast<std::size_t>(k) % 16U; };
+  const double t_svd = median_ns([&](int k) { return dls_solve_svd(jac[idx(k)], twist, 0.01)(0); });
+  const double t_cold = median_ns([&](int k) { return dls_adaptive(jac[idx(k)], twist, p).qd(0); });
+  // The tick sees one slowly moving Jacobian, so the warm solver is timed on one.
+  const double t_warm = median_ns([&](int) { return solver.solve(jac[0], twist, p).qd(0); });
+  WARN("median ns per solve: svd " << t_svd << ", dls_adaptive " << t_cold << ", DlsSolver::solve "
+                                   << t_warm << "; ratios " << t_svd / t_cold << "x, "
+                                   << t_svd / t_warm << "x");
+  CHECK(t_svd >= 5.0 * t_cold);
+  CHECK(t_svd >= 5.0 * t_warm);
 }
