@@ -4,9 +4,13 @@ add_library(firmware_config STATIC
   src/model_config.cpp
   src/teleop_config.cpp
   src/gamepad_config.cpp
+  src/can_config.cpp
+  src/dobot_config.cpp
 )
 target_include_directories(firmware_config PUBLIC include)
 target_link_libraries(firmware_config PUBLIC yaml-cpp control firmware_core)
 # The gamepad mapping section reads into hal::GamepadMapping.
 target_link_libraries(firmware_config PUBLIC hal_codec)
+# The robot-link sections read into the Linux backends' configuration structs.
+target_link_libraries(firmware_config PUBLIC hal_linux)
 cr10_set_warnings(firmware_config)

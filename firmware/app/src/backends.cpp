@@ -4,12 +4,16 @@
 #include <cmath>
 #include <string_view>
 
+#include "config/dobot_config.hpp"
+#include "config/can_config.hpp"
 #include "hal_codec/joystick_spec.hpp"
 #include "hal_host/cr10_plant.hpp"
 #include "hal_host/evemu_joystick.hpp"
 #include "hal_host/replay_joystick.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
+#include "hal_linux/dobot_tcp_link.hpp"
+#include "hal_linux/canopen_link.hpp"
 #include "hal_linux/evdev_joystick.hpp"
 
 namespace cr10::app {
@@ -190,6 +194,51 @@ bool make_link(const std::string& spec, const config::TeleopConfig& config, std:
     }
     out.link = std::move(link);
     out.lockstep = true;
+    return true;
+  }
+  if (spec.rfind("tcp:", 0) == 0) {
+    hal::DobotLinkConfig cfg;
+    try {
+      cfg = config::load_dobot_link_config(config.link, config.source, config.core.period_s);
+    } catch (const std::exception& e) {
+      error = e.what();
+      return false;
+    }
+    const bool automatic_n =
+        !(config.link && config.link["dobot"] && config.link["dobot"]["servo_every_n_ticks"] &&
+          config.link["dobot"]["servo_every_n_ticks"].as<int>() != 0);
+    if (!hal::parse_link_spec(spec, cfg, error)) {
+      return false;
+    }
+    config::apply_servo_period_rule(cfg, automatic_n);
+    if (!hal::validate(cfg, error)) {
+      return false;
+    }
+    auto link = std::make_unique<hal::DobotTcpLink>(cfg);
+    if (!link->init(error)) {
+      return false;
+    }
+    out.link = std::move(link);
+    out.lockstep = false;
+    return true;
+  }
+  if (spec.rfind("can:", 0) == 0) {
+    hal::canopen::CanopenConfig cfg;
+    try {
+      cfg = config::load_can_config_from_link(config.link, config.source, config.core.period_s);
+    } catch (const std::exception& e) {
+      error = e.what();
+      return false;
+    }
+    if (spec.size() > 4) {
+      cfg.interface = spec.substr(4);  // can:IFACE overrides link.can.interface
+    }
+    auto link = std::make_unique<hal::CanopenLink>(cfg);
+    if (!link->init(error)) {
+      return false;
+    }
+    out.link = std::move(link);
+    out.lockstep = false;
     return true;
   }
   error = "unknown link (sim, tcp:HOST[:v3|v4], can:IFACE)";

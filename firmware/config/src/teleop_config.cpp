@@ -123,8 +123,11 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     c.joystick_grab = j->get_bool_or("grab", false);
     j->finish();
   }
-  if (root.has("link")) {
-    c.link = root.child("link").node();
+  if (auto l = root.optional_map("link")) {
+    (void)l->has("dobot");  // read by load_dobot_link_config (dobot_config.hpp)
+    (void)l->has("can");    // read by the CANopen loader (can_config.hpp)
+    l->finish();
+    c.link = l->node();
   }
   root.finish();
   if (const char* e = k.validate(); e != nullptr) {
