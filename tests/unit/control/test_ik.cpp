@@ -476,10 +476,10 @@ TEST_CASE("IK and limiter cost per tick", "[.bench]") {
   BENCHMARK("dls_solve (LDLT, fixed lambda)") {
     return dls_solve(j, twist, 0.01);
   };
-  BENCHMARK("dls_adaptive (cold sigma_min estimate + Cholesky)") {
+  BENCHMARK("dls_adaptive (cold sigma_min estimate + LDL^T)") {
     return dls_adaptive(j, twist, DlsParams{});
   };
-  BENCHMARK("DlsSolver::solve (warm sigma_min estimate + Cholesky)") {
+  BENCHMARK("DlsSolver::solve (warm sigma_min estimate + LDL^T)") {
     return solver.solve(j, twist, DlsParams{});
   };
   BENCHMARK("DlsSolver::solve at a singularity (second factorization)") {
