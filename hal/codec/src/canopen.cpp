@@ -334,6 +334,10 @@ const char* validate_mapping(const PdoMapping& m) noexcept {
   return nullptr;
 }
 
+int natural_bits(std::uint16_t index) noexcept {
+  return object_bits(index);
+}
+
 bool is_process_object(std::uint16_t index) noexcept {
   return object_bits(index) != 0;
 }

@@ -193,6 +193,8 @@ struct Cia402Objects {
   std::int16_t torque_actual = 0;    //!< 0x6077 [per mille of rated torque]
   std::int32_t target_position = 0;  //!< 0x607A [counts]
 };
+//! Size [bits] of a process object (8, 16 or 32), 0 if `index` is not one.
+[[nodiscard]] int natural_bits(std::uint16_t index) noexcept;
 //! True if `index`:0 is one of the Cia402Objects fields (the objects a PDO may map).
 [[nodiscard]] bool is_process_object(std::uint16_t index) noexcept;
 //! Reads field `index` as raw bits (sign-extended values truncated to 32 bits). False if unknown.

@@ -1,0 +1,128 @@
+#include "config/can_config.hpp"
+
+#include <cerrno>
+#include <cstdlib>
+
+namespace cr10::config {
+namespace {
+
+namespace co = cr10::hal::canopen;
+
+// An unsigned integer written in decimal or hex ("0x200"), within [0, max].
+std::uint32_t read_id(const YamlReader& s, std::string_view key, std::uint32_t max,
+                      std::uint32_t fallback) {
+  if (!s.has(key)) {
+    return fallback;
+  }
+  const std::string text = s.get_string(key);
+  errno = 0;
+  char* end = nullptr;
+  const unsigned long long v = std::strtoull(text.c_str(), &end, 0);
+  if (text.empty() || end == nullptr || *end != '\0' || errno != 0 || text[0] == '-' || v > max) {
+    s.fail("'" + text + "' is not an integer in [0, " + std::to_string(max) + "] (decimal or 0x..)",
+           key);
+  }
+  return static_cast<std::uint32_t>(v);
+}
+
+co::PdoMapping read_mapping(const YamlReader& s, std::string_view key, const co::PdoMapping& def) {
+  if (!s.has(key)) {
+    return def;
+  }
+  const YamlReader seq = s.sequence(key);
+  if (seq.size() == 0 || seq.size() > co::kMaxPdoEntries) {
+    seq.fail("needs 1 to 8 object indices");
+  }
+  co::PdoMapping m;
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    const YamlReader item = seq.at(i);
+    if (!item.is_scalar()) {
+      item.fail("expected an object index such as 0x6064");
+    }
+    const std::string text = item.node().as<std::string>();
+    char* end = nullptr;
+    const unsigned long v = std::strtoul(text.c_str(), &end, 0);
+    const int bits = v <= 0xFFFF ? co::natural_bits(static_cast<std::uint16_t>(v)) : 0;
+    if (end == nullptr || *end != '\0' || bits == 0) {
+      item.fail("'" + text +
+                "' is not a mappable object (0x6040, 0x6041, 0x6060, 0x6061, 0x6064, 0x606C, "
+                "0x6077, 0x607A)");
+    }
+    (void)m.add(static_cast<std::uint16_t>(v), 0, static_cast<std::uint8_t>(bits));
+  }
+  if (const char* why = co::validate_mapping(m)) {
+    seq.fail(why);
+  }
+  return m;
+}
+
+}  // namespace
+
+co::CanopenConfig load_can_config(const YamlReader& s, double tick_period_s) {
+  co::CanopenConfig c;
+  c.tick_period_s = tick_period_s;
+  c.interface = s.get_string_or("interface", c.interface);
+  c.sync_every_n_ticks = static_cast<int>(s.get_int_or("sync_every_n_ticks", 1, 10, 1));
+  c.sync_cob_id = read_id(s, "sync_cob_id", 0x7FF, c.sync_cob_id);
+  c.sync_counter = s.get_bool_or("sync_counter", c.sync_counter);
+  c.rpdo_number = static_cast<int>(s.get_int_or("rpdo_number", 1, 4, c.rpdo_number));
+  c.tpdo_number = static_cast<int>(s.get_int_or("tpdo_number", 1, 4, c.tpdo_number));
+  c.rpdo_cob_base = read_id(s, "rpdo_cob_base", 0x7FF, co::rpdo_cob_base(c.rpdo_number));
+  c.tpdo_cob_base = read_id(s, "tpdo_cob_base", 0x7FF, co::tpdo_cob_base(c.tpdo_number));
+  c.configure_pdos = s.get_bool_or("configure_pdos", c.configure_pdos);
+  c.rpdo = read_mapping(s, "rpdo", c.rpdo);
+  c.tpdo = read_mapping(s, "tpdo", c.tpdo);
+  c.heartbeat_period_ms =
+      static_cast<int>(s.get_int_or("heartbeat_period_ms", 5, 1000, c.heartbeat_period_ms));
+  c.heartbeat_timeout_s =
+      s.get_double_or("heartbeat_timeout_s", {0.0075, 5.0}, c.heartbeat_timeout_s);
+  c.pdo_timeout_s = s.get_double_or("pdo_timeout_s", {0.0015, 5.0}, c.pdo_timeout_s);
+  c.sdo_timeout_s = s.get_double_or("sdo_timeout_s", {0.001, 5.0}, c.sdo_timeout_s);
+  c.bootup_timeout_s = s.get_double_or("bootup_timeout_s", {0.01, 30.0}, c.bootup_timeout_s);
+  c.enable_timeout_s = s.get_double_or("enable_timeout_s", {0.01, 30.0}, c.enable_timeout_s);
+  if (s.has("joints")) {
+    const YamlReader joints = s.sequence("joints", hal::kJointCount);
+    for (std::size_t j = 0; j < hal::kJointCount; ++j) {
+      const YamlReader js = joints.at(j);
+      co::JointDrive& d = c.joints[j];
+      d.node_id = static_cast<std::uint8_t>(js.get_int("node_id", 1, co::kMaxNodeId));
+      d.counts_per_rad = js.get_double_or("counts_per_rad", {-1e8, 1e8}, d.counts_per_rad);
+      d.offset_counts = js.get_int_or("offset_counts", -2147483647, 2147483647, d.offset_counts);
+      d.rated_torque_nm = js.get_double_or("rated_torque_nm", {1e-3, 1e5}, d.rated_torque_nm);
+      js.finish();
+    }
+  }
+  s.finish();
+  std::string error;
+  if (!co::validate(c, error)) {
+    // Messages start with the field name: "joints[3].node_id: 2 is used by another joint".
+    const std::size_t colon = error.find(": ");
+    if (colon == std::string::npos) {
+      s.fail(error);
+    }
+    s.fail(error.substr(colon + 2), error.substr(0, colon));
+  }
+  return c;
+}
+
+co::CanopenConfig load_can_config_from_link(const YAML::Node& link, const std::string& source,
+                                            double tick_period_s) {
+  if (!link || link.IsNull()) {
+    co::CanopenConfig c;
+    c.tick_period_s = tick_period_s;
+    return c;
+  }
+  const YamlReader l(link, "link", source);
+  if (!l.is_map()) {
+    l.fail("expected a map");
+  }
+  const std::optional<YamlReader> can = l.optional_map("can");
+  if (!can) {
+    co::CanopenConfig c;
+    c.tick_period_s = tick_period_s;
+    return c;
+  }
+  return load_can_config(*can, tick_period_s);
+}
+
+}  // namespace cr10::config
