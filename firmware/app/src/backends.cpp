@@ -4,16 +4,16 @@
 #include <cmath>
 #include <string_view>
 
-#include "config/dobot_config.hpp"
 #include "config/can_config.hpp"
+#include "config/dobot_config.hpp"
 #include "hal_codec/joystick_spec.hpp"
 #include "hal_host/cr10_plant.hpp"
 #include "hal_host/evemu_joystick.hpp"
 #include "hal_host/replay_joystick.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
-#include "hal_linux/dobot_tcp_link.hpp"
 #include "hal_linux/canopen_link.hpp"
+#include "hal_linux/dobot_tcp_link.hpp"
 #include "hal_linux/evdev_joystick.hpp"
 
 namespace cr10::app {
