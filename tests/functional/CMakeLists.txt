@@ -2,3 +2,14 @@
 cr10_test(test_core
   SOURCES test_core.cpp
   LIBS firmware_app firmware_core firmware_config hal_host platform alloc_counter)
+# The core on CanopenLink and six simulated CiA 402 drives over a socketpair CAN transport.
+cr10_test(test_canopen
+  SOURCES test_canopen.cpp
+  LIBS firmware_core firmware_config hal_linux hal_host hal_codec platform alloc_counter)
+# SocketCAN on a vcan interface ([vcan], hidden from discovery): its own CTest entry reports
+# skipped where kernel CAN or the interface is missing.
+cr10_test(test_canopen_vcan
+  SOURCES test_canopen_vcan.cpp
+  LIBS firmware_config hal_linux hal_host hal_codec)
+add_test(NAME test_canopen_vcan:vcan COMMAND test_canopen_vcan "[vcan]")
+set_tests_properties(test_canopen_vcan:vcan PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
