@@ -2,8 +2,13 @@
 add_library(analysis STATIC
   analysis/src/beta.cpp
   analysis/src/csv.cpp
+  analysis/src/metrics.cpp
+  analysis/src/motion_set.cpp
   analysis/src/reference_inputs.cpp
+  analysis/src/report.cpp
+  analysis/src/run_log.cpp
   analysis/src/savitzky_golay.cpp
+  analysis/src/tracing_session.cpp
 )
 target_include_directories(analysis PUBLIC analysis/include)
 target_link_libraries(analysis PUBLIC Eigen3::Eigen)
@@ -22,3 +27,10 @@ cr10_tool(cr10-shape SOURCES cr10_shape/main.cpp LIBS control analysis CLI11::CL
 cr10_tool(cr10-kin SOURCES cr10_kin/main.cpp LIBS control firmware_config CLI11::CLI11)
 cr10_tool(cr10-joy SOURCES cr10_joy/main.cpp LIBS hal_linux hal_host hal_codec firmware_config CLI11::CLI11)
 cr10_tool(cr10-sim SOURCES cr10_sim/main.cpp LIBS hal_host CLI11::CLI11)
+
+# The experiment tools: record sessions, replay them, analyze run logs, run the study.
+cr10_tool(cr10-record SOURCES cr10_record/main.cpp LIBS firmware_app firmware_config platform analysis CLI11::CLI11)
+cr10_tool(cr10-replay SOURCES cr10_replay/main.cpp LIBS firmware_app firmware_config analysis CLI11::CLI11)
+cr10_tool(cr10-analyze SOURCES cr10_analyze/main.cpp LIBS analysis CLI11::CLI11)
+cr10_tool(cr10-study SOURCES cr10_study/main.cpp LIBS firmware_app firmware_config analysis Threads::Threads CLI11::CLI11)
+target_compile_definitions(cr10-study PRIVATE CR10_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -6,3 +6,5 @@ cr10_test(test_shaping_beta SOURCES test_shaping_beta.cpp LIBS control analysis)
 cr10_test(test_cr10_shape_cli SOURCES test_cr10_shape_cli.cpp LIBS analysis)
 add_dependencies(test_cr10_shape_cli cr10-shape)
 target_compile_definitions(test_cr10_shape_cli PRIVATE CR10_SHAPE_BIN="$<TARGET_FILE:cr10-shape>")
+# Run metrics, study tables and the tracing-to-session conversion.
+cr10_test(test_analysis_metrics SOURCES test_metrics.cpp LIBS analysis)

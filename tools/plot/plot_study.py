@@ -1,0 +1,129 @@
+#!/usr/bin/python3
+"""Figures of a cr10-study run, one PNG per pattern, like the reference paper's:
+left, the executed TCP path of the humanized run coloured by the controller's curvature estimate
+(the traditional run in grey); right, the operator's input speed (K_v * |stick|), the commanded
+speed of both modes and the curvature estimate (right axis) against time.
+
+Usage: plot_study.py --runs STUDY/runs.csv --out-dir STUDY/figures [--k-v 0.2]
+Needs python3-matplotlib (Debian). Reads the run logs named in runs.csv (docs/log-format.md).
+"""
+import argparse
+import csv
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+
+
+def read_log(path):
+    cols = {}
+    with open(path, newline="") as f:
+        rows = (line for line in f if line.strip() and not line.startswith("#"))
+        reader = csv.DictReader(rows)
+        names = ["t_s", "joy_vx", "joy_vy", "curvature", "cmd_vx_mps", "cmd_vy_mps",
+                 "tcp_x_m", "tcp_y_m"]
+        for n in names:
+            cols[n] = []
+        for r in reader:
+            for n in names:
+                cols[n].append(float(r[n]))
+    return cols
+
+
+def plot_pattern(pattern, logs, k_v, out_path):
+    hum = read_log(logs["humanized"])
+    direct = read_log(logs["direct"]) if "direct" in logs else None
+    fig, (ax_path, ax_t) = plt.subplots(1, 2, figsize=(12, 4.6),
+                                        gridspec_kw={"width_ratios": [1, 1.5]})
+    fig.suptitle(f"{pattern}: humanized vs traditional (direct) teleoperation")
+
+    if direct is not None:
+        ax_path.plot([x * 1e3 for x in direct["tcp_x_m"]], [y * 1e3 for y in direct["tcp_y_m"]],
+                     color="0.7", lw=1.0, label="traditional")
+    xs = [x * 1e3 for x in hum["tcp_x_m"]]
+    ys = [y * 1e3 for y in hum["tcp_y_m"]]
+    curv = [max(c, 1e-3) for c in hum["curvature"]]
+    segs = [[(xs[i], ys[i]), (xs[i + 1], ys[i + 1])] for i in range(len(xs) - 1)]
+    moving = sorted(c for c, vx, vy in zip(hum["curvature"], hum["cmd_vx_mps"],
+                                           hum["cmd_vy_mps"])
+                    if math.hypot(vx, vy) > 0.01 and c > 0.0)
+    lo = moving[len(moving) // 50] if moving else 1e-3
+    hi = moving[-1 - len(moving) // 50] if moving else 1.0
+    lc = LineCollection(segs, cmap="viridis", norm=LogNorm(vmin=lo, vmax=max(hi, lo * 1.01)))
+    lc.set_array(curv[:-1])
+    lc.set_linewidth(2.0)
+    ax_path.add_collection(lc)
+    ax_path.autoscale()
+    ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.set_xlabel("x [mm]")
+    ax_path.set_ylabel("y [mm]")
+    ax_path.set_title("executed TCP path, humanized")
+    fig.colorbar(lc, ax=ax_path, label="curvature estimate [1/unit]")
+    if direct is not None:
+        ax_path.legend(loc="best", fontsize=8)
+
+    t = hum["t_s"]
+    v_in = [k_v * math.hypot(a, b) for a, b in zip(hum["joy_vx"], hum["joy_vy"])]
+    v_cmd = [math.hypot(a, b) for a, b in zip(hum["cmd_vx_mps"], hum["cmd_vy_mps"])]
+    ax_t.plot(t, v_in, color="tab:blue", lw=1.0, label="user input speed (K_v·|V_i|)")
+    ax_t.plot(t, v_cmd, color="tab:red", lw=1.0, label="commanded speed, humanized")
+    if direct is not None:
+        v_dir = [math.hypot(a, b) for a, b in zip(direct["cmd_vx_mps"], direct["cmd_vy_mps"])]
+        ax_t.plot(direct["t_s"], v_dir, color="0.6", lw=0.8, ls="--",
+                  label="commanded speed, traditional")
+    ax_t.set_xlabel("time [s]")
+    ax_t.set_ylabel("speed [m/s]")
+    ax_c = ax_t.twinx()
+    ax_c.plot(t, hum["curvature"], color="tab:green", lw=0.8, alpha=0.7,
+              label="curvature estimate")
+    ax_c.set_yscale("log")
+    ax_c.set_ylabel("curvature estimate [1/unit]", color="tab:green")
+    lines = ax_t.get_legend_handles_labels()
+    lines_c = ax_c.get_legend_handles_labels()
+    ax_t.legend(lines[0] + lines_c[0], lines[1] + lines_c[1], loc="upper right", fontsize=8)
+    ax_t.set_title("speeds and curvature against time")
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", required=True, help="runs.csv written by cr10-study")
+    ap.add_argument("--out-dir", required=True, help="directory of the PNG figures")
+    ap.add_argument("--k-v", type=float, default=0.2, help="TCP speed per stick unit [m/s]")
+    args = ap.parse_args()
+    if not os.path.isfile(args.runs):
+        print(f"plot_study.py: {args.runs}: no such file", file=sys.stderr)
+        return 2
+    os.makedirs(args.out_dir, exist_ok=True)
+    patterns = {}
+    order = []
+    with open(args.runs, newline="") as f:
+        for r in csv.DictReader(f):
+            if r["rep"] != "0":
+                continue
+            if r["pattern"] not in patterns:
+                patterns[r["pattern"]] = {}
+                order.append(r["pattern"])
+            patterns[r["pattern"]][r["mode"]] = r["name"]
+    made = 0
+    for p in order:
+        logs = patterns[p]
+        if "humanized" not in logs:
+            continue
+        pid = p.lower().replace(" ", "-")
+        plot_pattern(p, logs, args.k_v, os.path.join(args.out_dir, pid + ".png"))
+        made += 1
+    print(f"plot_study.py: {made} figure(s) in {args.out_dir}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
