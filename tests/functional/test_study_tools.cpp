@@ -75,7 +75,7 @@ std::size_t count_lines(const std::string& text) {
   return n;
 }
 
-// A short session: 0.4 s rest, a quarter circle at 0.6 stick, 0.4 s rest; deadman held.
+// A short session: 0.4 s rest, an arc at 0.6 stick, 0.4 s rest; the deadman pressed after 40 ms.
 fs::path write_short_session() {
   const fs::path p = temp_dir() / "short-session.csv";
   std::ofstream out(p);
@@ -85,7 +85,7 @@ fs::path write_short_session() {
     const bool moving = t >= 0.4 && t < 2.8;
     const double u = (t - 0.4) * 0.65;
     out << t << ',' << (moving ? -0.6 * std::sin(u) : 0.0) << ','
-        << (moving ? 0.6 * std::cos(u) : 0.0) << ",1\n";
+        << (moving ? 0.6 * std::cos(u) : 0.0) << (k < 5 ? ",0\n" : ",1\n");
   }
   return p;
 }

@@ -263,5 +263,6 @@ TEST_CASE("a tracing becomes a session with the peak speed at the requested defl
   CHECK(cross < 0.0);
   std::ostringstream out;
   write_session_csv(out, s, "test");
-  CHECK(out.str().rfind("# test\nt_s,vx,vy,buttons\n0.000000,0.000000,0.000000,1\n", 0) == 0);
+  CHECK(out.str().rfind("# test\nt_s,vx,vy,buttons\n0.000000,0.000000,0.000000,0\n", 0) == 0);
+  CHECK(out.str().find("\n0.104000,0.000000,0.000000,1\n") != std::string::npos);
 }

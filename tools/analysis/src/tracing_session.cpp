@@ -101,8 +101,8 @@ VelocitySeries tracing_to_session(const PathSeries& tracing, const TracingSessio
   return s;
 }
 
-void write_session_csv(std::ostream& out, const VelocitySeries& session,
-                       const std::string& comment) {
+void write_session_csv(std::ostream& out, const VelocitySeries& session, const std::string& comment,
+                       double deadman_from_s) {
   std::istringstream lines(comment);
   std::string line;
   while (std::getline(lines, line)) {
@@ -111,8 +111,9 @@ void write_session_csv(std::ostream& out, const VelocitySeries& session,
   out << "t_s,vx,vy,buttons\n";
   char buf[96];
   for (std::size_t k = 0; k < session.t_s.size(); ++k) {
-    const int len = std::snprintf(buf, sizeof buf, "%.6f,%.6f,%.6f,1\n", session.t_s[k],
-                                  session.vx[k], session.vy[k]);
+    const int len =
+        std::snprintf(buf, sizeof buf, "%.6f,%.6f,%.6f,%d\n", session.t_s[k], session.vx[k],
+                      session.vy[k], session.t_s[k] + 1e-9 >= deadman_from_s ? 1 : 0);
     if (len > 0) {
       out.write(buf, std::min<std::streamsize>(len, static_cast<std::streamsize>(sizeof buf) - 1));
     }

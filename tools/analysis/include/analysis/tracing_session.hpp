@@ -31,9 +31,11 @@ struct TracingSessionOptions {
 [[nodiscard]] VelocitySeries tracing_to_session(const PathSeries& tracing,
                                                 const TracingSessionOptions& options = {});
 
-//! Writes a session CSV (docs/session-format.md): header t_s,vx,vy,buttons, deadman held on
-//! every row. `comment` lines are written first, each prefixed with "# ".
+//! Writes a session CSV (docs/session-format.md): header t_s,vx,vy,buttons; the deadman is
+//! released on rows before deadman_from_s [s] and held from then on (a press after a release
+//! arms the controller even where a deadman held at start-up is refused). `comment` lines are
+//! written first, each prefixed with "# ".
 void write_session_csv(std::ostream& out, const VelocitySeries& session,
-                       const std::string& comment = {});
+                       const std::string& comment = {}, double deadman_from_s = 0.1);
 
 }  // namespace cr10::analysis
