@@ -255,6 +255,7 @@ bool ReplayJoystick::init(std::string& error) {
     hold_ns = gaps[gaps.size() / 2];
   }
   end_ns_ = rows_.back().t_ns + hold_ns;
+  max_interp_gap_ns_ = 3 * hold_ns;
   initialized_ = true;
   shut_down_ = false;
   started_ = false;
@@ -314,9 +315,22 @@ DeviceStatus ReplayJoystick::read(std::int64_t now_ns, JoystickState& out) noexc
     out.connected = true;
     return DeviceStatus::kNoData;
   }
+  out.buttons = row.buttons;
+  if (interpolate_ && index_ + 1 < rows_.size() &&
+      rows_[index_ + 1].t_ns - row.t_ns <= max_interp_gap_ns_) {
+    // The operator's stick is continuous: between two recorded samples it is sampled where the
+    // tick falls, so a tick grid not aligned with the recording sees no repeated or skipped
+    // samples (which would read as acceleration spikes). Longer gaps are held, not bridged.
+    const ReplayRow& next = rows_[index_ + 1];
+    const float f = static_cast<float>(rel - row.t_ns) / static_cast<float>(next.t_ns - row.t_ns);
+    out.vx = row.vx + f * (next.vx - row.vx);
+    out.vy = row.vy + f * (next.vy - row.vy);
+    out.receive_time_ns = now_ns;
+    out.sequence = ++sequence_;
+    return DeviceStatus::kOk;
+  }
   out.vx = row.vx;
   out.vy = row.vy;
-  out.buttons = row.buttons;
   out.receive_time_ns = t0_ns_ + row.t_ns;
   out.sequence = sequence_;
   return DeviceStatus::kOk;

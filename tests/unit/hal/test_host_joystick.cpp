@@ -437,6 +437,7 @@ TEST_CASE("replay returns the latest row at exact and in-between times", "[hal][
   CHECK(rows[3].buttons == 1U);
 
   ReplayJoystick js(rows);
+  js.set_interpolate(false);
   REQUIRE(js.init(error));
   const std::int64_t t0 = 5'000 * kMs;
   JoystickState s;
@@ -473,6 +474,7 @@ TEST_CASE("replay returns the latest row at exact and in-between times", "[hal][
 
   // A fresh replay: recorded receive times are t0 + row time; a value above 1 is kept as is.
   ReplayJoystick again(rows);
+  again.set_interpolate(false);
   REQUIRE(again.init(error));
   REQUIRE(again.read(t0, s) == DeviceStatus::kOk);
   REQUIRE(again.read(t0 + 101 * kMs, s) == DeviceStatus::kOk);
@@ -480,6 +482,32 @@ TEST_CASE("replay returns the latest row at exact and in-between times", "[hal][
   CHECK(s.receive_time_ns == t0 + 100 * kMs);
   again.shutdown();
   CHECK(again.read(t0 + 102 * kMs, s) == DeviceStatus::kDisconnected);
+}
+
+TEST_CASE("replay interpolates between close rows and holds across long gaps", "[hal][replay]") {
+  // Rows every 8 ms, then a 100 ms gap (a dropout), then one more row.
+  const std::vector<ReplayRow> rows = {{0, 0.0F, 0.0F, 1},
+                                       {8 * kMs, 0.8F, -0.4F, 1},
+                                       {16 * kMs, 0.4F, 0.0F, 1},
+                                       {116 * kMs, 0.0F, 0.0F, 1}};
+  ReplayJoystick js(rows);
+  std::string error;
+  REQUIRE(js.init(error));
+  const std::int64_t t0 = 1'000 * kMs;
+  JoystickState s;
+  REQUIRE(js.read(t0, s) == DeviceStatus::kOk);
+  CHECK(s.vx == 0.0F);
+  REQUIRE(js.read(t0 + 2 * kMs, s) == DeviceStatus::kOk);  // a quarter of the way to row 1
+  CHECK(s.vx == Approx(0.2).margin(1e-6));
+  CHECK(s.vy == Approx(-0.1).margin(1e-6));
+  CHECK(s.receive_time_ns == t0 + 2 * kMs);
+  const std::uint64_t seq = s.sequence;
+  REQUIRE(js.read(t0 + 12 * kMs, s) == DeviceStatus::kOk);  // half way from row 1 to row 2
+  CHECK(s.vx == Approx(0.6).margin(1e-6));
+  CHECK(s.sequence > seq);  // every interpolated read is a fresh sample
+  REQUIRE(js.read(t0 + 60 * kMs, s) == DeviceStatus::kOk);  // inside the dropout: held
+  CHECK(s.vx == 0.4F);
+  CHECK(s.receive_time_ns == t0 + 16 * kMs);  // the watchdog sees the gap
 }
 
 TEST_CASE("replay validation errors name the line", "[hal][replay]") {

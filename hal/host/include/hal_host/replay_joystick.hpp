@@ -39,8 +39,12 @@ inline constexpr double kReplayMaxAbsAxis = 1.5;
 //! row). After the last row's time has passed by one median row interval the session is over:
 //! the stick is released and the deadman dropped (still kOk, connected, receive_time_ns = now).
 //!
-//! receive_time_ns of a sample is t0 + t_row (its recorded arrival time, so input-age watchdogs
-//! see the recorded gaps); sequence increments whenever a new row is selected.
+//! With interpolation (the default) a read between two rows at most 3 median row intervals apart
+//! returns the linear interpolation of the two, received now (sequence +1 per read), so a tick
+//! grid not aligned with the recording sees neither repeated nor skipped samples. Without it, or
+//! across a longer gap, the latest row is held: receive_time_ns is then t0 + t_row (its recorded
+//! arrival time, so input-age watchdogs see the recorded gaps) and the sequence increments only
+//! when a new row is selected. Buttons always come from the latest row.
 //! Threads: read() from the tick thread only. Real-time safety: read() neither allocates nor
 //! throws nor locks (O(1) amortized: the row index only moves forward).
 class ReplayJoystick final : public Joystick {
@@ -62,6 +66,9 @@ class ReplayJoystick final : public Joystick {
   //! "replay:<path>" or "replay:memory".
   [[nodiscard]] const char* name() const noexcept override { return name_.c_str(); }
 
+  //! Turns interpolation between rows on (default) or off (zero-order hold). Before the first read.
+  void set_interpolate(bool on) noexcept { interpolate_ = on; }
+
   //! The loaded rows.
   [[nodiscard]] const std::vector<ReplayRow>& rows() const noexcept { return rows_; }
   //! Time of the last row relative to the first [ns].
@@ -73,7 +80,9 @@ class ReplayJoystick final : public Joystick {
   std::string path_;
   std::string name_;
   std::vector<ReplayRow> rows_;
-  std::int64_t end_ns_ = 0;  // relative time at which the session counts as over
+  std::int64_t end_ns_ = 0;
+  std::int64_t max_interp_gap_ns_ = 0;  // rows further apart are held, not interpolated
+  bool interpolate_ = true;             // relative time at which the session counts as over
   bool initialized_ = false;
   bool shut_down_ = false;
   bool started_ = false;
