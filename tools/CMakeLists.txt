@@ -28,6 +28,14 @@ cr10_tool(cr10-kin SOURCES cr10_kin/main.cpp LIBS control firmware_config CLI11:
 cr10_tool(cr10-joy SOURCES cr10_joy/main.cpp LIBS hal_linux hal_host hal_codec firmware_config CLI11::CLI11)
 cr10_tool(cr10-sim SOURCES cr10_sim/main.cpp LIBS hal_host CLI11::CLI11)
 
+# cr10-jitter: wake-up latency of PeriodicTimer (and the whole core) vs cyclictest.
+add_library(jitter_stats STATIC cr10_jitter/jitter_stats.cpp)
+target_include_directories(jitter_stats PUBLIC cr10_jitter)
+cr10_set_warnings(jitter_stats)
+cr10_tool(cr10-jitter SOURCES cr10_jitter/main.cpp
+          LIBS jitter_stats firmware_app firmware_core firmware_config platform CLI11::CLI11
+               Threads::Threads)
+
 # The experiment tools: record sessions, replay them, analyze run logs, run the study.
 cr10_tool(cr10-record SOURCES cr10_record/main.cpp LIBS firmware_app firmware_config platform analysis CLI11::CLI11)
 cr10_tool(cr10-replay SOURCES cr10_replay/main.cpp LIBS firmware_app firmware_config analysis CLI11::CLI11)

@@ -2,3 +2,6 @@
 cr10_test(test_cr10_kin SOURCES test_cr10_kin.cpp LIBS control)
 add_dependencies(test_cr10_kin cr10-kin)
 target_compile_definitions(test_cr10_kin PRIVATE CR10_KIN_BIN="$<TARGET_FILE:cr10-kin>")
+
+# cr10-jitter statistics: percentiles, histogram, cyclictest parser, pass/fail.
+cr10_test(test_jitter_stats SOURCES test_jitter_stats.cpp LIBS jitter_stats)
