@@ -13,14 +13,19 @@ tick:
 
 shaping:
   mode: humanized            # direct (traditional) | paper (as published) | humanized
-  alpha: 0.15                # EMA factor of the acceleration estimate, per sample, (0, 1]
+  alpha: 0.15                # EMA factor of the acceleration, per sample (only if accel_tau_s 0)
+  accel_tau_s: 0.04          # curvature estimator: critically damped low-pass, per section [s]
   deadband: 0.02             # |V| below this: zero output, state reset [units/s]
   curvature_min: 0.05        # clamp of the curvature estimate [1/unit]
   curvature_max: 1000.0
-  curvature_ref: 2.27        # C_ref: curvature where the gain is 1 [1/unit]
+  curvature_ref: 2.27        # C_ref: curvature where the gain is 1 [1/unit] (adaptive: start)
+  curvature_ref_adaptive: true  # C_ref follows the stroke so the mean gain stays 1 (humanized)
+  tau_ref_s: 4.0             # forgetting time constant of the adaptive C_ref [s]
+  ref_prior_path_units: 1.0  # path the configured curvature_ref is worth at a stroke start [units]
   gain_min: 0.25             # clamp of the gain |V_out|/|V|
   gain_max: 2.5
   gain_rate_max: 25.0        # max |dg/dt| [1/s]; never delays a stop
+  gain_accel_max: 0.0        # max |d2g/dt2| [1/s^2]; 0: off
   speed_max: 2.0             # output speed cap in joystick units [units/s]
   tau_k_s: 1.0               # time constant of the operator speed level [s]; 0: instantaneous
   dt_min_s: 0.0005           # dt guard [s]

@@ -48,6 +48,9 @@ const char* ShapingParams<T>::validate() const noexcept {
   if (!finite(alpha) || !(alpha > T(0)) || alpha > T(1)) {
     return "alpha: must be in (0, 1]";
   }
+  if (!finite(accel_tau_s) || accel_tau_s < T(0) || accel_tau_s > T(0.5)) {
+    return "accel_tau_s: must be in [0, 0.5] s";
+  }
   if (!finite(deadband) || !(deadband > T(0)) || !(deadband < T(1))) {
     return "deadband: must be in (0, 1) units/s";
   }
@@ -60,6 +63,13 @@ const char* ShapingParams<T>::validate() const noexcept {
   if (!finite(curvature_ref) || curvature_ref < curvature_min || curvature_ref > curvature_max) {
     return "curvature_ref: must be in [curvature_min, curvature_max]";
   }
+  if (!finite(tau_ref_s) || !(tau_ref_s > T(0)) || tau_ref_s > T(100)) {
+    return "tau_ref_s: must be in (0, 100] s";
+  }
+  if (!finite(ref_prior_path_units) || !(ref_prior_path_units > T(0)) ||
+      ref_prior_path_units > T(100)) {
+    return "ref_prior_path_units: must be in (0, 100] units";
+  }
   if (!finite(gain_min) || !(gain_min > T(0)) || gain_min > T(1)) {
     return "gain_min: must be in (0, 1]";
   }
@@ -68,6 +78,9 @@ const char* ShapingParams<T>::validate() const noexcept {
   }
   if (!finite(gain_rate_max) || !(gain_rate_max > T(0))) {
     return "gain_rate_max: must be > 0 1/s";
+  }
+  if (!finite(gain_accel_max) || gain_accel_max < T(0)) {
+    return "gain_accel_max: must be >= 0 1/s^2";
   }
   if (!finite(speed_max) || !(speed_max > T(0))) {
     return "speed_max: must be > 0 units/s";
@@ -112,8 +125,22 @@ void Shaper<T>::reset() noexcept {
   prev_vy_ = T(0);
   acc_x_ = T(0);
   acc_y_ = T(0);
+  f1_x_ = T(0);
+  f1_y_ = T(0);
+  f2_x_ = T(0);
+  f2_y_ = T(0);
   speed_level_ = T(0);
+  ref_num_ = T(0);
+  ref_den_ = T(0);
+  ref_prior_ = params_valid_ ? params_.ref_prior_path_units : T(1);
+  ref_rsqrt_ = params_valid_ ? T(1) / std::sqrt(params_.curvature_ref) : T(1);
+  gain_rate_ = T(0);
   gain_ = params_valid_ ? std::clamp(T(1), params_.gain_min, params_.gain_max) : T(1);
+}
+
+template <typename T>
+T Shaper<T>::curvature_ref() const noexcept {
+  return T(1) / (ref_rsqrt_ * ref_rsqrt_);
 }
 
 template <typename T>
@@ -144,15 +171,39 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
     return out;
   }
 
-  // Acceleration by finite difference, smoothed by the EMA. The first difference after a reset
-  // seeds the EMA (a zero seed would read as a straight stroke and push the gain up).
+  // Acceleration by finite difference, smoothed by the EMA or by the critically damped low-pass.
+  // The first difference after a reset seeds the estimator (a zero seed would read as a straight
+  // stroke and push the gain up).
   const bool first = !has_prev_;
+  const bool lowpass = p.accel_tau_s > T(0);
+  const T tau_a = p.accel_tau_s;
   if (has_prev_) {
     const T ax = (vx - prev_vx_) / dt;
     const T ay = (vy - prev_vy_) / dt;
-    const T w = seeded_ ? p.alpha : T(1);
-    acc_x_ = w * ax + (T(1) - w) * acc_x_;
-    acc_y_ = w * ay + (T(1) - w) * acc_y_;
+    if (lowpass) {
+      if (seeded_) {
+        // Backward-Euler sections, stable for any dt; a_hat is the exact rate of the output.
+        const T k = dt / (tau_a + dt);
+        f1_x_ += k * (vx - f1_x_);
+        f1_y_ += k * (vy - f1_y_);
+        acc_x_ = (f1_x_ - f2_x_) / (tau_a + dt);
+        acc_y_ = (f1_y_ - f2_y_) / (tau_a + dt);
+        f2_x_ += k * (f1_x_ - f2_x_);
+        f2_y_ += k * (f1_y_ - f2_y_);
+      } else {
+        // Steady state of the cascade on a ramp of slope a: lags tau*a and 2*tau*a.
+        acc_x_ = ax;
+        acc_y_ = ay;
+        f1_x_ = vx - tau_a * ax;
+        f1_y_ = vy - tau_a * ay;
+        f2_x_ = vx - T(2) * tau_a * ax;
+        f2_y_ = vy - T(2) * tau_a * ay;
+      }
+    } else {
+      const T w = seeded_ ? p.alpha : T(1);
+      acc_x_ = w * ax + (T(1) - w) * acc_x_;
+      acc_y_ = w * ay + (T(1) - w) * acc_y_;
+    }
     seeded_ = true;
     // Operator speed level s_bar; first-order low-pass, unconditionally stable for any dt.
     speed_level_ =
@@ -160,15 +211,22 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
   } else {
     acc_x_ = T(0);
     acc_y_ = T(0);
+    f1_x_ = vx;
+    f1_y_ = vy;
+    f2_x_ = vx;
+    f2_y_ = vy;
     speed_level_ = speed;
   }
   prev_vx_ = vx;
   prev_vy_ = vy;
   has_prev_ = true;
 
-  // Heading rate w = |V x a|/|V|^2 [rad/s]; speed >= deadband > 0 so the divisions are guarded.
-  const T cross = std::abs(vx * acc_y_ - vy * acc_x_);
-  const T heading_rate = cross / (speed * speed);
+  // Heading rate w = |V x a|/|V|^2 [rad/s], on V_f with the low-pass. speed >= deadband > 0, and
+  // |V_f|^2 is bounded below by deadband^2, so the divisions are guarded.
+  const T ex = lowpass ? f2_x_ : vx;
+  const T ey = lowpass ? f2_y_ : vy;
+  const T cross = std::abs(ex * acc_y_ - ey * acc_x_);
+  const T heading_rate = cross / std::max(ex * ex + ey * ey, p.deadband * p.deadband);
 
   // The curvature the law sees: C_hat = w/|V| (direct, paper) or w/s_bar (humanized).
   const T level = p.mode == ShapingMode::kHumanized ? std::max(speed_level_, p.deadband) : speed;
@@ -190,9 +248,29 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
     case ShapingMode::kPaper:
       gain_target = std::cbrt(p.curvature_ref / curvature);
       break;
-    case ShapingMode::kHumanized:
-      gain_target = (level / speed) * std::sqrt(p.curvature_ref / curvature);
+    case ShapingMode::kHumanized: {
+      const T rsqrt_c = std::sqrt(T(1) / curvature);  // C^(-1/2), C >= curvature_min > 0
+      if (p.curvature_ref_adaptive) {
+        // Arc-length-weighted running mean sum(s_bar*C^(-1/2)*dt)/sum(s_bar*dt) = C_ref^(-1/2):
+        // the mean of g*|V| equals the mean of s_bar, which is the operator's mean speed. s_bar
+        // (not |V|) weights both sums, so the lag of s_bar at a stroke start (w/s_bar large) does
+        // not bias the estimate. The prior is forgotten alike.
+        const T keep = p.tau_ref_s / (p.tau_ref_s + dt);
+        ref_num_ = keep * ref_num_ + level * rsqrt_c * dt;
+        ref_den_ = keep * ref_den_ + level * dt;
+        ref_prior_ *= keep;
+        const T prior_rsqrt = T(1) / std::sqrt(p.curvature_ref);
+        const T den = ref_den_ + ref_prior_;
+        const T est = den > T(0) ? (ref_num_ + ref_prior_ * prior_rsqrt) / den : prior_rsqrt;
+        // C_ref in [curvature_min, curvature_max] <=> C_ref^(-1/2) in the reversed bounds.
+        ref_rsqrt_ = std::clamp(finite(est) ? est : prior_rsqrt, T(1) / std::sqrt(p.curvature_max),
+                                T(1) / std::sqrt(p.curvature_min));
+      } else {
+        ref_rsqrt_ = T(1) / std::sqrt(p.curvature_ref);
+      }
+      gain_target = (level / speed) * (rsqrt_c / ref_rsqrt_);
       break;
+    }
   }
   if (!(gain_target >= p.gain_min) || !(gain_target <= p.gain_max)) {
     gain_target =
@@ -201,18 +279,29 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
   }
 
   // SAFETY: the gain moves at most gain_rate_max*dt per sample, so a noisy curvature estimate
-  // cannot step the output. It scales V, so it can never delay a stop.
-  const T max_step = p.gain_rate_max * dt;
-  const T delta = gain_target - gain_;
-  if (delta > max_step) {
-    gain_ += max_step;
-    out.flags |= kShapeGainRateLimited;
-  } else if (delta < -max_step) {
-    gain_ -= max_step;
-    out.flags |= kShapeGainRateLimited;
-  } else {
-    gain_ = gain_target;
+  // cannot step the output; with gain_accel_max its rate changes by at most gain_accel_max*dt.
+  // It scales V, so it can never delay a stop.
+  T rate = (gain_target - gain_) / dt;
+  if (p.gain_accel_max > T(0)) {
+    const T max_change = p.gain_accel_max * dt;
+    if (rate > gain_rate_ + max_change) {
+      rate = gain_rate_ + max_change;
+      out.flags |= kShapeGainAccelLimited;
+    } else if (rate < gain_rate_ - max_change) {
+      rate = gain_rate_ - max_change;
+      out.flags |= kShapeGainAccelLimited;
+    }
   }
+  if (rate > p.gain_rate_max) {
+    rate = p.gain_rate_max;
+    out.flags |= kShapeGainRateLimited;
+  } else if (rate < -p.gain_rate_max) {
+    rate = -p.gain_rate_max;
+    out.flags |= kShapeGainRateLimited;
+  }
+  const T gain_prev = gain_;
+  gain_ = std::clamp(gain_ + rate * dt, p.gain_min, p.gain_max);
+  gain_rate_ = (gain_ - gain_prev) / dt;
 
   T g = gain_;
   // SAFETY: output speed cap (keeps the direction of V).

@@ -33,6 +33,7 @@ enum ShapingFlag : std::uint32_t {
   kShapeGainRateLimited = 1u << 4,   //!< gain change limited by gain_rate_max
   kShapeInputRejected = 1u << 5,     //!< NaN/Inf/out-of-range V or non-finite dt: zero, fault
   kShapeDtClamped = 1u << 6,         //!< dt outside [dt_min_s, dt_max_s], clamped
+  kShapeGainAccelLimited = 1u << 7,  //!< gain rate change limited by gain_accel_max
 };
 
 //! Parameters of the shaper. Defaults are the product defaults; ranges are checked by validate().
@@ -51,7 +52,13 @@ template <typename T>
 struct ShapingParams {
   ShapingMode mode = ShapingMode::kHumanized;  //!< law selector
   //! EMA factor of the acceleration estimate, (0, 1]; per sample (0.15 at 4 ms is a 23 ms lag).
+  //! Used only when accel_tau_s is 0 (the published estimator).
   T alpha = T(0.15);
+  //! Time constant of each of the two equal first-order sections of the critically damped
+  //! low-pass through which the curvature estimator sees V [s], [0, 0.5]; 0 -> alpha EMA.
+  //! Stated in seconds, so it does not depend on the tick. At 8-12 Hz operator tremor it
+  //! attenuates the acceleration by 1 + (2 pi f tau)^2 (0.04 s: 7x at 10 Hz, 0.2 s lag).
+  T accel_tau_s = T(0.04);
   //! |V| below this gives zero output and resets the state [units/s], (0, 1).
   T deadband = T(0.02);
   //! Clamp of the curvature estimate [1/unit], 0 < min < ref < max. min bounds the gain on
@@ -60,11 +67,23 @@ struct ShapingParams {
   T curvature_max = T(1000);
   //! C_ref: curvature at which the gain is 1 [1/unit], inside [curvature_min, curvature_max].
   T curvature_ref = T(2.27);
+  //! Adapt C_ref to the stroke (humanized mode only): C_ref = (mean over arc length of the law's
+  //! C^(-1/2))^(-2), a running estimate forgetting with tau_ref_s, so the mean gain stays 1 for
+  //! any stroke size. Starts from curvature_ref, which counts as ref_prior_path_units of path
+  //! (forgotten like the rest); bounded to [curvature_min, curvature_max]; reset on the deadband.
+  bool curvature_ref_adaptive = true;
+  //! Forgetting time constant of the adaptive C_ref [s], (0, 100].
+  T tau_ref_s = T(4);
+  //! Path the configured curvature_ref is worth at the start of a stroke [units], (0, 100].
+  T ref_prior_path_units = T(1);
   //! Clamp of the gain g = |V_out|/|V| [-], 0 < gain_min <= 1 <= gain_max <= 10.
   T gain_min = T(0.25);
   T gain_max = T(2.5);
   //! Maximum |dg/dt| [1/s], > 0. A released stick is never delayed by it (zero input -> zero).
   T gain_rate_max = T(25);
+  //! Maximum |d2g/dt2| [1/s^2], >= 0; 0 -> off. Bounds the sign changes of dg/dt that a rate
+  //! limit alone lets through. Never delays a stop either.
+  T gain_accel_max = T(0);
   //! Output speed cap [units/s], > 0.
   T speed_max = T(2);
   //! Time constant of the operator speed level s_bar [s], [0, 10]; 0 -> s_bar = |V|.
@@ -97,15 +116,21 @@ struct ShapingOutput {
 
 //! Stateful shaper, one per operator input stream.
 //!
-//! Per step: a = (V - V_prev)/dt (dt guarded), a_hat = alpha*a + (1-alpha)*a_hat,
-//! w_hat = |V x a_hat|/|V|^2 (heading rate), C_hat = w_hat/|V|. Then, by mode:
+//! Per step, with accel_tau_s > 0: V_f = L(V) with L two first-order sections of time constant
+//! accel_tau_s in cascade, a_hat = dV_f/dt (exact derivative of the filter state), and
+//! w_hat = |V_f x a_hat|/|V_f|^2 (heading rate). Filtering V and a alike keeps them in phase, so
+//! w_hat is exact on a circle at any tau, only delayed. With accel_tau_s = 0 (published):
+//! a = (V - V_prev)/dt (dt guarded), a_hat = alpha*a + (1-alpha)*a_hat, w_hat = |V x a_hat|/|V|^2.
+//! C_hat = w_hat/|V|. Then, by mode:
 //!  - direct:    g = 1.
 //!  - paper:     g = (C/C_ref)^(-1/3), C = clamp(C_hat): the published v_h = |V|*C^(-1/3), whose
 //!               constant factor C_ref^(1/3) is part of the published K_v; normalising by C_ref
 //!               keeps g near 1 and leaves the exponent as published (beta = -1/4 executed).
 //!  - humanized: v_out = s_bar*(w_hat/(s_bar*C_ref))^(-1/2), i.e. g = (s_bar/|V|)*(C/C_ref)^(-1/2)
 //!               with C = clamp(w_hat/s_bar) and s_bar a first-order low-pass of |V| (tau_k_s).
-//! g is clamped to [gain_min, gain_max], rate limited, and V_out = g*V (direction of V) is capped
+//! C_ref is curvature_ref, or its adaptive estimate (curvature_ref_adaptive, humanized only).
+//! g is clamped to [gain_min, gain_max], rate (and optionally acceleration) limited, and
+//! V_out = g*V (direction of V) is capped
 //! at speed_max. After a reset g restarts from 1: the first sample passes V unchanged, the first
 //! finite difference seeds the EMA, and g then moves at the gain rate, so a restart cannot jump.
 template <typename T>
@@ -128,6 +153,9 @@ class Shaper {
   //! Current parameters.
   [[nodiscard]] const ShapingParams<T>& params() const noexcept { return params_; }
 
+  //! C_ref used on the last sample [1/unit]: curvature_ref, or the adaptive estimate.
+  [[nodiscard]] T curvature_ref() const noexcept;
+
  private:
   ShapingParams<T> params_;
   bool params_valid_ = false;
@@ -137,6 +165,15 @@ class Shaper {
   T prev_vy_ = T(0);
   T acc_x_ = T(0);  //!< EMA acceleration [units/s^2]
   T acc_y_ = T(0);
+  T f1_x_ = T(0);  //!< first section of the estimator low-pass [units/s]
+  T f1_y_ = T(0);
+  T f2_x_ = T(0);  //!< second section, V_f [units/s]
+  T f2_y_ = T(0);
+  T ref_num_ = T(0);      //!< forgotten sum of s_bar*C^(-1/2)*dt [units^(3/2)]
+  T ref_den_ = T(0);      //!< forgotten sum of s_bar*dt, the path seen [units]
+  T ref_prior_ = T(0);    //!< remaining weight of the configured C_ref [units]
+  T ref_rsqrt_ = T(0);    //!< C_ref^(-1/2) in use [unit^(1/2)]
+  T gain_rate_ = T(0);    //!< dg/dt of the last sample [1/s]
   T speed_level_ = T(0);  //!< s_bar [units/s]
   T gain_ = T(1);         //!< rate-limited gain state [-]
 };

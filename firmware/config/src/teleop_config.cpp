@@ -19,13 +19,19 @@ void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
       s.get_choice_or("mode", {"direct", "paper", "humanized"}, control::to_string(p.mode));
   (void)control::parse_shaping_mode(mode, p.mode);
   p.alpha = s.get_double_or("alpha", {1e-4, 1.0}, p.alpha);
+  p.accel_tau_s = s.get_double_or("accel_tau_s", {0.0, 0.5}, p.accel_tau_s);
   p.deadband = s.get_double_or("deadband", {1e-6, 0.99}, p.deadband);
   p.curvature_min = s.get_double_or("curvature_min", {1e-6, 1e6}, p.curvature_min);
   p.curvature_max = s.get_double_or("curvature_max", {1e-6, 1e6}, p.curvature_max);
   p.curvature_ref = s.get_double_or("curvature_ref", {1e-6, 1e6}, p.curvature_ref);
+  p.curvature_ref_adaptive = s.get_bool_or("curvature_ref_adaptive", p.curvature_ref_adaptive);
+  p.tau_ref_s = s.get_double_or("tau_ref_s", {1e-3, 100.0}, p.tau_ref_s);
+  p.ref_prior_path_units =
+      s.get_double_or("ref_prior_path_units", {1e-3, 100.0}, p.ref_prior_path_units);
   p.gain_min = s.get_double_or("gain_min", {1e-3, 1.0}, p.gain_min);
   p.gain_max = s.get_double_or("gain_max", {1.0, 10.0}, p.gain_max);
   p.gain_rate_max = s.get_double_or("gain_rate_max", {1e-3, 1e4}, p.gain_rate_max);
+  p.gain_accel_max = s.get_double_or("gain_accel_max", {0.0, 1e6}, p.gain_accel_max);
   p.speed_max = s.get_double_or("speed_max", {1e-3, 100.0}, p.speed_max);
   p.tau_k_s = s.get_double_or("tau_k_s", {0.0, 10.0}, p.tau_k_s);
   p.dt_min_s = s.get_double_or("dt_min_s", {1e-6, 1.0}, p.dt_min_s);

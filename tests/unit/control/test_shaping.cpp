@@ -132,7 +132,8 @@ TEST_CASE("a steady circle settles to the law's gain in paper and humanized mode
   const Circle c;
   const double curvature = c.omega / c.speed;
   for (ShapingMode m : {ShapingMode::kPaper, ShapingMode::kHumanized}) {
-    const ShapingParams<double> p = params_for<double>(m);
+    ShapingParams<double> p = params_for<double>(m);
+    p.curvature_ref_adaptive = false;  // the fixed-C_ref law; the adaptive one is tested below
     Shaper<double> shaper(p);
     ShapingOutput<double> o{};
     for (int k = 0; k < 2500; ++k) {
@@ -413,4 +414,111 @@ TEST_CASE("Shaper::step does not allocate", "[shaping][alloc]") {
   }
   CHECK(scope.allocations() == 0u);
   CHECK(std::isfinite(sink));
+}
+
+TEST_CASE("adaptive C_ref settles on the stroke's curvature so the mean gain is 1", "[shaping]") {
+  // Steady circles of two sizes: the fixed C_ref gives them different mean speeds, the adaptive
+  // one brings both to the operator's speed.
+  for (const Circle c : {Circle{0.6, 2.0}, Circle{0.8, 0.8}}) {
+    ShapingParams<double> p = params_for<double>(ShapingMode::kHumanized);
+    p.curvature_ref_adaptive = true;
+    Shaper<double> shaper(p);
+    ShapingOutput<double> o{};
+    CHECK(shaper.curvature_ref() == Approx(p.curvature_ref));
+    for (int k = 0; k < 10000; ++k) {
+      const double t = k * kDt;
+      o = shaper.step(c.vx(t), c.vy(t), kDt);
+    }
+    const double curvature = c.omega / c.speed;
+    INFO("circle C " << curvature << ", adaptive C_ref " << shaper.curvature_ref());
+    CHECK(shaper.curvature_ref() == Approx(curvature).epsilon(0.02));
+    CHECK(o.gain == Approx(1.0).epsilon(0.02));
+    // A release resets the estimate to the configured value.
+    (void)shaper.step(0.0, 0.0, kDt);
+    (void)shaper.step(c.vx(0.0), c.vy(0.0), kDt);
+    CHECK(shaper.curvature_ref() == Approx(p.curvature_ref));
+  }
+}
+
+TEST_CASE("adaptive C_ref stays within [curvature_min, curvature_max]", "[shaping]") {
+  ShapingParams<double> p = params_for<double>(ShapingMode::kHumanized);
+  p.curvature_ref_adaptive = true;
+  p.curvature_min = 1.0;
+  p.curvature_max = 3.0;
+  p.curvature_ref = 2.0;
+  for (const Circle c : {Circle{0.9, 0.2}, Circle{0.3, 6.0}}) {  // C = 0.22 and 20 1/unit
+    Shaper<double> shaper(p);
+    for (int k = 0; k < 5000; ++k) {
+      const double t = k * kDt;
+      (void)shaper.step(c.vx(t), c.vy(t), kDt);
+      REQUIRE(shaper.curvature_ref() >= p.curvature_min * (1.0 - 1e-9));
+      REQUIRE(shaper.curvature_ref() <= p.curvature_max * (1.0 + 1e-9));
+    }
+  }
+}
+
+TEST_CASE("the low-pass estimator attenuates 10 Hz tremor in the gain", "[shaping]") {
+  // Circle plus 10 Hz tremor of 0.002 units RMS per axis (seeded phases): the gain's sample-to-
+  // sample variation with the second-order estimator is clearly below the per-sample EMA's.
+  std::mt19937 rng(77u);
+  std::uniform_real_distribution<double> phase(0.0, 6.283185307179586);
+  const double px = phase(rng);
+  const double py = phase(rng);
+  const double amp = 0.002 * std::sqrt(2.0);
+  const Circle c{0.6, 2.0};
+  auto gain_jitter = [&](double accel_tau_s) {
+    ShapingParams<double> p = params_for<double>(ShapingMode::kHumanized);
+    p.accel_tau_s = accel_tau_s;
+    p.curvature_ref_adaptive = false;
+    Shaper<double> shaper(p);
+    double prev = 1.0;
+    double sum_sq = 0.0;
+    int n = 0;
+    const double dt = 0.008;
+    for (int k = 0; k < 1500; ++k) {
+      const double t = k * dt;
+      const double w = 2.0 * 3.141592653589793 * 10.0;
+      const ShapingOutput<double> o = shaper.step(c.vx(t) + amp * std::sin(w * t + px),
+                                                  c.vy(t) + amp * std::sin(w * t + py), dt);
+      if (k > 250) {
+        sum_sq += (o.gain - prev) * (o.gain - prev);
+        ++n;
+      }
+      prev = o.gain;
+    }
+    return std::sqrt(sum_sq / n);
+  };
+  const double ema = gain_jitter(0.0);
+  const double lowpass = gain_jitter(0.04);
+  INFO("RMS gain step per sample: EMA " << ema << ", low-pass " << lowpass);
+  CHECK(lowpass < 0.7 * ema);  // measured: about 0.56
+}
+
+TEST_CASE("the gain acceleration limit bounds the change of the gain rate", "[shaping]") {
+  std::mt19937 rng(99u);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  ShapingParams<double> p = params_for<double>(ShapingMode::kHumanized);
+  p.gain_accel_max = 200.0;
+  p.speed_max = 10.0;
+  Shaper<double> shaper(p);
+  const Circle c{0.6, 2.0};
+  double g1 = 1.0;
+  double g0 = 1.0;
+  std::size_t limited = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const double t = k * kDt;
+    const ShapingOutput<double> o = shaper.step(c.vx(t) + noise(rng), c.vy(t) + noise(rng), kDt);
+    if (k >= 2) {
+      const double d2 = (o.gain - 2.0 * g1 + g0) / (kDt * kDt);
+      // Where the gain clamp acts the rate may stop at once (it only lowers |rate|).
+      const auto inside = [&p](double g) { return g > p.gain_min && g < p.gain_max; };
+      if (inside(g0) && inside(g1) && inside(o.gain)) {
+        REQUIRE(std::abs(d2) <= p.gain_accel_max * (1.0 + 1e-6));
+      }
+    }
+    limited += (o.flags & ctl::kShapeGainAccelLimited) != 0u ? 1u : 0u;
+    g0 = g1;
+    g1 = o.gain;
+  }
+  CHECK(limited > 0u);
 }
