@@ -70,7 +70,10 @@ struct Rig {
   std::unique_ptr<ControlCore> core;
   std::int64_t now_ns = 1'000'000'000;
 
-  Rig() { build(); }
+  Rig() {
+    config.core.startup_release_required = false;  // a scripted operator, deadman held at start
+    build();
+  }
   void build() {
     cr10::hal::Cr10PlantParams p;
     p.seed = 7;
@@ -352,6 +355,7 @@ TEST_CASE("the tick allocates nothing over 1e5 ticks", "[core][alloc]") {
   REQUIRE(link.activate(e));
   auto ring = std::make_unique<RecordRing>();
   cr10::platform::ManualClock stage_clock;
+  config.core.startup_release_required = false;  // the scripted operator holds the deadman at start
   ControlCore core(config.model, config.core, joy, link, *ring, &stage_clock);
   std::int64_t now = 1'000'000'000;
   core.tick(now);  // first tick initializes from feedback
@@ -388,4 +392,66 @@ TEST_CASE("with the plant in the loop, humanized mode gives beta -1/3 on the ell
   WARN("executed-path beta: humanized " << h.beta << ", direct " << d.beta << "; completion "
                                         << h.completion_time_s << " s vs " << d.completion_time_s
                                         << " s");
+}
+
+TEST_CASE("a deadman held when the core starts moves nothing until released and pressed again",
+          "[core][safety][interlock]") {
+  Rig rig;
+  rig.config.core.startup_release_required = true;
+  SECTION("held from the first sample") {
+    rig.build();
+  }
+  SECTION("held while the pad comes up") {
+    rig.joy.connected = false;
+    rig.build();
+    rig.ticks(5);
+    rig.joy.connected = true;
+  }
+  rig.joy.buttons = cr10::hal::kButtonDeadman;
+  rig.joy.vx = 0.8F;
+  rig.joy.vy = 0.3F;
+  rig.tick();
+  const cr10::control::Vec6 q0 = rig.core->q_cmd_rad();
+  rig.ticks(150);
+  CHECK(rig.core->state() != CoreState::kActive);
+  CHECK((rig.core->q_cmd_rad() - q0).norm() < 1e-12);
+  CHECK(qd_norm(rig.core->last_record()) == 0.0);
+
+  rig.joy.buttons = 0;
+  rig.ticks(2);
+  CHECK(rig.core->state() != CoreState::kActive);
+  CHECK((rig.core->q_cmd_rad() - q0).norm() < 1e-12);
+
+  rig.joy.buttons = cr10::hal::kButtonDeadman;
+  rig.ticks(3);
+  CHECK(rig.core->state() == CoreState::kActive);
+  rig.ticks(60);
+  CHECK((rig.core->q_cmd_rad() - q0).norm() > 1e-3);
+}
+
+TEST_CASE("run_session gives a live joystick the restart interlock, a scripted one not",
+          "[core][safety][interlock]") {
+  cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
+  auto run = [&config](double session_end_s) {
+    ManualJoystick joy;
+    joy.buttons = cr10::hal::kButtonDeadman;
+    joy.vx = 0.7F;
+    std::string error;
+    cr10::app::LinkSource ls;
+    REQUIRE(cr10::app::make_link("sim", config, 5, ls, error));
+    cr10::app::RunOptions opt;
+    opt.duration_s = 2.0;
+    opt.session_end_s = session_end_s;
+    opt.measure_compute = false;
+    return cr10::app::run_session(config, joy, *ls.link, opt);
+  };
+  const auto live = run(-1.0);
+  const auto scripted = run(2.0);
+  REQUIRE(live.error.empty());
+  REQUIRE(scripted.error.empty());
+  INFO("completion time: live " << live.completion_time_s << " s, scripted "
+                                << scripted.completion_time_s << " s");
+  CHECK(live.completion_time_s == 0.0);
+  CHECK(scripted.completion_time_s > 0.5);
+  CHECK(live.faults_entered == 0U);
 }

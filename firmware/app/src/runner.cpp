@@ -53,7 +53,11 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     clock = std::move(m);
   }
   platform::MonotonicClock stage_clock;
-  firmware::ControlCore core(config.model, config.core, joystick, link, *ring,
+  // A live device (no known end) gets the restart interlock; a scripted or recorded operator
+  // holds the deadman from its first sample by design.
+  firmware::CoreConfig core_config = config.core;
+  core_config.startup_release_required = options.session_end_s < 0.0;
+  firmware::ControlCore core(config.model, core_config, joystick, link, *ring,
                              options.measure_compute ? &stage_clock : nullptr);
 
   firmware::CsvLogger logger(*ring, config.model);

@@ -118,7 +118,8 @@ ControlCore::ControlCore(const control::Cr10Model& model, const CoreConfig& conf
       records_(records),
       stage_clock_(stage_clock),
       shaper_(config.shaping),
-      limiter_(model.limits) {}
+      limiter_(model.limits),
+      released_since_start_(!config.startup_release_required) {}
 
 void ControlCore::stamp(Stage s, std::int64_t& t_prev) noexcept {
   if (stage_clock_ == nullptr) {
@@ -255,6 +256,11 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     }
   }
 
+  // SAFETY-CRITICAL: restart interlock. A deadman already held when the core starts (a restarted
+  // service, a pad that powered up pressed) arms nothing; only a release seen on a working
+  // device followed by a press does.
+  released_since_start_ = released_since_start_ || (joy_ok && !deadman);
+
   if (cause != 0U) {
     enter_fault(cause);
   }
@@ -274,7 +280,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       }
       break;
     case CoreState::kIdle:
-      if (deadman && joy_ok && fb_ok && initialized_) {
+      if (deadman && joy_ok && fb_ok && initialized_ && released_since_start_) {
         state_ = CoreState::kActive;
         hold_pose_ = control::tcp_pose(model_, limiter_.q_cmd_rad());
         shaper_.reset();

@@ -37,6 +37,10 @@ struct CoreConfig {
   double tracking_error_max_rad = 0.2;  //!< |q_meas - q_cmd| beyond this is a fault [rad]
   double feedback_range_margin_rad = 0.02;  //!< measured q may exceed limits by this [rad]
   double stop_speed_radps = 1e-4;           //!< |q̇_cmd| below this counts as stopped [rad/s]
+  //! Restart interlock: the first activation needs a deadman release seen on a live joystick,
+  //! so a controller (re)started while the deadman is held does not move until the operator
+  //! releases and presses it again. Off only for scripted or recorded operators.
+  bool startup_release_required = true;
   control::ShapingParams<double> shaping{};
   control::DlsParams dls{};
   control::PlanarTaskParams task{};
@@ -127,6 +131,7 @@ class ControlCore {
   bool initialized_ = false;
   bool deadman_prev_ = false;
   bool released_since_fault_ = false;
+  bool released_since_start_ = false;
   std::uint32_t buttons_prev_ = 0;
   bool link_activation_requested_ = false;
   std::int64_t t0_ns_ = 0;
