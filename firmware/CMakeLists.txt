@@ -13,6 +13,7 @@ add_subdirectory(config)
 add_library(firmware_app STATIC
   app/src/runner.cpp
   app/src/backends.cpp
+  app/src/preflight.cpp
 )
 target_include_directories(firmware_app PUBLIC app/include)
 target_link_libraries(firmware_app PUBLIC firmware_core firmware_config

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "app/backends.hpp"
+#include "app/preflight.hpp"
 #include "app/runner.hpp"
 #include "config/teleop_config.hpp"
 
@@ -65,7 +66,25 @@ int main(int argc, char** argv) {
                "run a real robot even if the real-time set-up fails (not for production)");
   cli.add_flag("--deterministic", deterministic,
                "do not time the stages (compute_ns = 0): logs are byte-identical per seed");
+  bool check = false;
+  cli.add_flag("--check", check,
+               "preflight: check real-time privileges, kernel, joystick, robot link and "
+               "configuration for the other options given, print a table and exit (0 = ready)");
   CLI11_PARSE(cli, argc, argv);
+
+  if (check) {
+    cr10::app::PreflightOptions pre;
+    pre.config_path = config_path;
+    pre.joystick_spec = joystick_spec;
+    pre.link_spec = link_spec;
+    pre.realtime_request.priority = rt_priority;
+    pre.realtime_request.cpu = rt_cpu;
+    const cr10::app::PreflightReport report = cr10::app::run_preflight(pre);
+    std::fprintf(stdout, "cr10-teleop preflight: joystick %s, link %s\n", joystick_spec.c_str(),
+                 link_spec.c_str());
+    report.print(stdout);
+    return report.ok() ? 0 : 1;
+  }
 
   cr10::config::TeleopConfig config;
   try {

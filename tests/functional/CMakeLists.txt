@@ -2,6 +2,9 @@
 cr10_test(test_core
   SOURCES test_core.cpp
   LIBS firmware_app firmware_core firmware_config hal_host platform alloc_counter)
+cr10_test(test_preflight
+  SOURCES test_preflight.cpp
+  LIBS firmware_app)
 # The core on CanopenLink and six simulated CiA 402 drives over a socketpair CAN transport.
 cr10_test(test_canopen
   SOURCES test_canopen.cpp
