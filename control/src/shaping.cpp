@@ -63,8 +63,8 @@ const char* ShapingParams<T>::validate() const noexcept {
   if (!finite(curvature_ref) || curvature_ref < curvature_min || curvature_ref > curvature_max) {
     return "curvature_ref: must be in [curvature_min, curvature_max]";
   }
-  if (!finite(tau_ref_s) || !(tau_ref_s > T(0)) || tau_ref_s > T(100)) {
-    return "tau_ref_s: must be in (0, 100] s";
+  if (!finite(tau_ref_s) || !(tau_ref_s >= T(0.5)) || tau_ref_s > T(100)) {
+    return "tau_ref_s: must be in [0.5, 100] s";
   }
   if (!finite(ref_prior_path_units) || !(ref_prior_path_units > T(0)) ||
       ref_prior_path_units > T(100)) {
@@ -103,7 +103,18 @@ const char* ShapingParams<T>::validate() const noexcept {
 template <typename T>
 Shaper<T>::Shaper(const ShapingParams<T>& p) noexcept
     : params_(p), params_valid_(p.validate() == nullptr) {
+  cache_params();
   reset();
+}
+
+template <typename T>
+void Shaper<T>::cache_params() noexcept {
+  if (!params_valid_) {
+    return;
+  }
+  ref_rsqrt_cfg_ = T(1) / std::sqrt(params_.curvature_ref);
+  ref_rsqrt_lo_ = T(1) / std::sqrt(params_.curvature_max);
+  ref_rsqrt_hi_ = T(1) / std::sqrt(params_.curvature_min);
 }
 
 template <typename T>
@@ -113,6 +124,7 @@ bool Shaper<T>::set_params(const ShapingParams<T>& p) noexcept {
   }
   params_ = p;
   params_valid_ = true;
+  cache_params();
   gain_ = std::clamp(gain_, p.gain_min, p.gain_max);
   return true;
 }
@@ -133,14 +145,16 @@ void Shaper<T>::reset() noexcept {
   ref_num_ = T(0);
   ref_den_ = T(0);
   ref_prior_ = params_valid_ ? params_.ref_prior_path_units : T(1);
-  ref_rsqrt_ = params_valid_ ? T(1) / std::sqrt(params_.curvature_ref) : T(1);
+  ref_eff_num_ = ref_rsqrt_cfg_;
+  ref_eff_den_ = T(1);
   gain_rate_ = T(0);
   gain_ = params_valid_ ? std::clamp(T(1), params_.gain_min, params_.gain_max) : T(1);
 }
 
 template <typename T>
 T Shaper<T>::curvature_ref() const noexcept {
-  return T(1) / (ref_rsqrt_ * ref_rsqrt_);
+  const T r = ref_eff_den_ / ref_eff_num_;
+  return r * r;
 }
 
 template <typename T>
@@ -254,21 +268,28 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
         // Arc-length-weighted running mean sum(s_bar*C^(-1/2)*dt)/sum(s_bar*dt) = C_ref^(-1/2):
         // the mean of g*|V| equals the mean of s_bar, which is the operator's mean speed. s_bar
         // (not |V|) weights both sums, so the lag of s_bar at a stroke start (w/s_bar large) does
-        // not bias the estimate. The prior is forgotten alike.
+        // not bias the estimate. The prior is forgotten alike (backward-Euler factor, in (0, 1)
+        // for any dt; the linear 1 - dt/tau_ref was measured to move the scribble's result).
         const T keep = p.tau_ref_s / (p.tau_ref_s + dt);
         ref_num_ = keep * ref_num_ + level * rsqrt_c * dt;
         ref_den_ = keep * ref_den_ + level * dt;
         ref_prior_ *= keep;
-        const T prior_rsqrt = T(1) / std::sqrt(p.curvature_ref);
-        const T den = ref_den_ + ref_prior_;
-        const T est = den > T(0) ? (ref_num_ + ref_prior_ * prior_rsqrt) / den : prior_rsqrt;
-        // C_ref in [curvature_min, curvature_max] <=> C_ref^(-1/2) in the reversed bounds.
-        ref_rsqrt_ = std::clamp(finite(est) ? est : prior_rsqrt, T(1) / std::sqrt(p.curvature_max),
-                                T(1) / std::sqrt(p.curvature_min));
+        T num = ref_num_ + ref_prior_ * ref_rsqrt_cfg_;
+        const T den = ref_den_ + ref_prior_;  // > 0: the prior or a sample with s_bar > 0
+        // C_ref in [curvature_min, curvature_max] <=> num/den in the reversed bounds; no division.
+        if (!(num >= ref_rsqrt_lo_ * den)) {
+          num = ref_rsqrt_lo_ * den;
+        } else if (!(num <= ref_rsqrt_hi_ * den)) {
+          num = ref_rsqrt_hi_ * den;
+        }
+        ref_eff_num_ = num;
+        ref_eff_den_ = den;
       } else {
-        ref_rsqrt_ = T(1) / std::sqrt(p.curvature_ref);
+        ref_eff_num_ = ref_rsqrt_cfg_;
+        ref_eff_den_ = T(1);
       }
-      gain_target = (level / speed) * (rsqrt_c / ref_rsqrt_);
+      // g = (s_bar/|V|) * C^(-1/2) / C_ref^(-1/2), one division; |V| >= deadband, num > 0.
+      gain_target = (level * rsqrt_c * ref_eff_den_) / (speed * ref_eff_num_);
       break;
     }
   }

@@ -72,7 +72,7 @@ struct ShapingParams {
   //! any stroke size. Starts from curvature_ref, which counts as ref_prior_path_units of path
   //! (forgotten like the rest); bounded to [curvature_min, curvature_max]; reset on the deadband.
   bool curvature_ref_adaptive = true;
-  //! Forgetting time constant of the adaptive C_ref [s], (0, 100].
+  //! Forgetting time constant of the adaptive C_ref [s], [0.5, 100].
   T tau_ref_s = T(4);
   //! Path the configured curvature_ref is worth at the start of a stroke [units], (0, 100].
   T ref_prior_path_units = T(1);
@@ -157,6 +157,8 @@ class Shaper {
   [[nodiscard]] T curvature_ref() const noexcept;
 
  private:
+  void cache_params() noexcept;
+
   ShapingParams<T> params_;
   bool params_valid_ = false;
   bool has_prev_ = false;  //!< V_prev valid (false after a reset)
@@ -172,10 +174,14 @@ class Shaper {
   T ref_num_ = T(0);      //!< forgotten sum of s_bar*C^(-1/2)*dt [units^(3/2)]
   T ref_den_ = T(0);      //!< forgotten sum of s_bar*dt, the path seen [units]
   T ref_prior_ = T(0);    //!< remaining weight of the configured C_ref [units]
-  T ref_rsqrt_ = T(0);    //!< C_ref^(-1/2) in use [unit^(1/2)]
-  T gain_rate_ = T(0);    //!< dg/dt of the last sample [1/s]
-  T speed_level_ = T(0);  //!< s_bar [units/s]
-  T gain_ = T(1);         //!< rate-limited gain state [-]
+  T ref_eff_num_ = T(1);  //!< C_ref^(-1/2) in use = ref_eff_num_/ref_eff_den_ [unit^(1/2)]
+  T ref_eff_den_ = T(1);
+  T ref_rsqrt_cfg_ = T(1);  //!< curvature_ref^(-1/2), cached with the parameters
+  T ref_rsqrt_lo_ = T(1);   //!< curvature_max^(-1/2)
+  T ref_rsqrt_hi_ = T(1);   //!< curvature_min^(-1/2)
+  T gain_rate_ = T(0);      //!< dg/dt of the last sample [1/s]
+  T speed_level_ = T(0);    //!< s_bar [units/s]
+  T gain_ = T(1);           //!< rate-limited gain state [-]
 };
 
 extern template struct ShapingParams<double>;

@@ -25,7 +25,7 @@ void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
   p.curvature_max = s.get_double_or("curvature_max", {1e-6, 1e6}, p.curvature_max);
   p.curvature_ref = s.get_double_or("curvature_ref", {1e-6, 1e6}, p.curvature_ref);
   p.curvature_ref_adaptive = s.get_bool_or("curvature_ref_adaptive", p.curvature_ref_adaptive);
-  p.tau_ref_s = s.get_double_or("tau_ref_s", {1e-3, 100.0}, p.tau_ref_s);
+  p.tau_ref_s = s.get_double_or("tau_ref_s", {0.5, 100.0}, p.tau_ref_s);
   p.ref_prior_path_units =
       s.get_double_or("ref_prior_path_units", {1e-3, 100.0}, p.ref_prior_path_units);
   p.gain_min = s.get_double_or("gain_min", {1e-3, 1.0}, p.gain_min);
