@@ -57,7 +57,7 @@ struct ShapingParams {
   //! Time constant of each of the two equal first-order sections of the critically damped
   //! low-pass through which the curvature estimator sees V [s], [0, 0.5]; 0 -> alpha EMA.
   //! Stated in seconds, so it does not depend on the tick. At 8-12 Hz operator tremor it
-  //! attenuates the acceleration by 1 + (2 pi f tau)^2 (0.04 s: 7x at 10 Hz, 0.2 s lag).
+  //! attenuates the acceleration by 1 + (2 pi f tau)^2 (0.04 s: 7x at 10 Hz, 0.08 s delay).
   T accel_tau_s = T(0.04);
   //! |V| below this gives zero output and resets the state [units/s], (0, 1).
   T deadband = T(0.02);
