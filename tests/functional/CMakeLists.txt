@@ -9,6 +9,48 @@ cr10_test(test_preflight
 cr10_test(test_canopen
   SOURCES test_canopen.cpp
   LIBS firmware_core firmware_config hal_linux hal_host hal_codec platform alloc_counter)
+
+# End-to-end latency of the record (joystick sample receipt -> command sent) and its reporting.
+cr10_test(test_latency
+  SOURCES test_latency.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host platform)
+
+# The no-allocation proof (docs/performance.md). The translation units of the tick (control,
+# firmware_core), of the configuration and of the host HAL are compiled a second time here, with
+# EIGEN_RUNTIME_NO_MALLOC, without NDEBUG and with a counting eigen_assert, whatever the build
+# type (Release keeps its optimization, so 1e6 ticks take seconds). The objects come first on the
+# link line, so the libraries' own copies are never pulled in, and every Eigen user in the binary
+# sees the same definition of Eigen's inline allocation functions.
+set(CR10_NOALLOC_TICKS_DEFAULT 1000000)
+if(CR10_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
+  set(CR10_NOALLOC_TICKS_DEFAULT 100000)
+endif()
+set(CR10_NOALLOC_TICKS ${CR10_NOALLOC_TICKS_DEFAULT} CACHE STRING
+    "Ticks of the no-allocation proof (test_noalloc); env CR10_NOALLOC_TICKS overrides")
+set(noalloc_sources "")
+foreach(lib control firmware_core firmware_config hal_host)
+  get_target_property(lib_sources ${lib} SOURCES)
+  get_target_property(lib_dir ${lib} SOURCE_DIR)
+  foreach(src ${lib_sources})
+    if(NOT IS_ABSOLUTE ${src})
+      set(src ${lib_dir}/${src})
+    endif()
+    list(APPEND noalloc_sources ${src})
+  endforeach()
+endforeach()
+set(noalloc_flags -UNDEBUG -include ${CMAKE_CURRENT_SOURCE_DIR}/../support/eigen_malloc_check.hpp)
+add_library(tick_noalloc_objects OBJECT ${noalloc_sources})
+target_link_libraries(tick_noalloc_objects PRIVATE firmware_config firmware_core hal_host platform)
+target_compile_definitions(tick_noalloc_objects PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+target_compile_options(tick_noalloc_objects PRIVATE ${noalloc_flags})
+cr10_set_warnings(tick_noalloc_objects)
+cr10_test(test_noalloc
+  SOURCES test_noalloc.cpp ../support/eigen_malloc_check.cpp
+          $<TARGET_OBJECTS:tick_noalloc_objects>
+  LIBS firmware_config firmware_core hal_host platform alloc_counter)
+target_compile_definitions(test_noalloc PRIVATE EIGEN_RUNTIME_NO_MALLOC
+                           CR10_NOALLOC_TICKS=${CR10_NOALLOC_TICKS})
+target_compile_options(test_noalloc PRIVATE ${noalloc_flags})
 # SocketCAN on a vcan interface ([vcan], hidden from discovery): its own CTest entry reports
 # skipped where kernel CAN or the interface is missing.
 cr10_test(test_canopen_vcan

@@ -231,6 +231,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     const control::Vec6 q0 =
         q_meas.cwiseMax(model_.limits.q_min_rad).cwiseMin(model_.limits.q_max_rad);
     limiter_.reset(q0);
+    dls_.reset();
     hold_pose_ = control::tcp_pose(model_, q0);
     initialized_ = true;
   }
@@ -340,7 +341,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   control::DlsResult ik{};
   ik.qd = control::Vec6::Zero();
   if (state_ == CoreState::kActive) {
-    ik = control::dls_adaptive(jac, twist, config_.dls);
+    ik = dls_.solve(jac, twist, config_.dls);
     if (!ik.ok || !ik.qd.allFinite()) {
       enter_fault(kFaultNumeric);
     }

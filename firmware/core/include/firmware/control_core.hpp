@@ -124,6 +124,7 @@ class ControlCore {
 
   control::Shaper<double> shaper_;
   control::JointLimiter limiter_;
+  control::DlsSolver dls_;  //!< warm-started smallest-singular-value estimate
   control::Pose hold_pose_ = control::Pose::Identity();
 
   CoreState state_ = CoreState::kIdle;
