@@ -23,7 +23,7 @@ cr10_test(test_latency
 # sees the same definition of Eigen's inline allocation functions.
 set(CR10_NOALLOC_TICKS_DEFAULT 1000000)
 if(CR10_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
-  set(CR10_NOALLOC_TICKS_DEFAULT 100000)
+  set(CR10_NOALLOC_TICKS_DEFAULT 20000)  # sanitizers slow the tick ~100x; 1e6 runs in Release
 endif()
 set(CR10_NOALLOC_TICKS ${CR10_NOALLOC_TICKS_DEFAULT} CACHE STRING
     "Ticks of the no-allocation proof (test_noalloc); env CR10_NOALLOC_TICKS overrides")
