@@ -70,7 +70,12 @@ int main(int argc, char** argv) {
   cli.add_flag("--check", check,
                "preflight: check real-time privileges, kernel, joystick, robot link and "
                "configuration for the other options given, print a table and exit (0 = ready)");
-  CLI11_PARSE(cli, argc, argv);
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = cli.exit(e);
+    return code == 0 ? 0 : 2;  // --help: 0; bad arguments: 2
+  }
 
   if (check) {
     cr10::app::PreflightOptions pre;
