@@ -13,9 +13,9 @@ set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
 set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
 # -ffp-contract=off: GCC fuses a*b+c into one FMA instruction on aarch64 (always available
 # there, never used by the default x86-64 target), which changes rounding. Without fusing, the
-# board computes bit for bit what the amd64 build computes, so the lockstep logs, the tolerances
-# and the limiter margins validated on amd64 hold on the board. (Fused, the jerk bound of the
-# joint limiter's free-space test was exceeded on arrival at the target.)
+# board rounds the project's own arithmetic as the amd64 build does (libm may still differ in
+# the last bits), so the tolerances and limiter margins validated on amd64 hold on the board.
+# (Fused, the joint limiter's free-space test exceeded its jerk bound on arrival at the target.)
 # -Wno-psabi: GCC notes an ABI change of pair<double,double> passing (GCC 10.1) in Catch2 on
 # aarch64; all code here is built with one compiler, so the note is noise.
 set(CMAKE_CXX_FLAGS_INIT "-ffp-contract=off -Wno-psabi")
@@ -35,10 +35,18 @@ list(APPEND CMAKE_PREFIX_PATH "${CR10_ARM64_OVERLAY}/usr")
 set(ENV{PKG_CONFIG_LIBDIR} "/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig")
 set(ENV{PKG_CONFIG_SYSROOT_DIR} "")
 
-# Binaries and tests run on this machine through qemu-user; -L gives it the arm64 loader and C
-# library of the cross toolchain.
+# Binaries and tests run on this machine through qemu-user, against Debian's multiarch arm64
+# run-time libraries (libc6:arm64, libstdc++6:arm64, ... as the package depends on them). Not with
+# `-L /usr/aarch64-linux-gnu`: that takes the loader of the cross toolchain's C library while the
+# loader then finds the multiarch libc.so.6 (a different Debian revision) through ld.so.cache,
+# and with that mix every pthread_create() hangs. -L is only the fallback without libc6:arm64.
 find_program(CR10_QEMU_AARCH64 qemu-aarch64)
 if(CR10_QEMU_AARCH64)
-  set(CMAKE_CROSSCOMPILING_EMULATOR "${CR10_QEMU_AARCH64};-L;/usr/aarch64-linux-gnu"
-      CACHE STRING "Runs aarch64 binaries on the build machine")
+  if(EXISTS /lib/ld-linux-aarch64.so.1)
+    set(CMAKE_CROSSCOMPILING_EMULATOR "${CR10_QEMU_AARCH64}"
+        CACHE STRING "Runs aarch64 binaries on the build machine")
+  else()
+    set(CMAKE_CROSSCOMPILING_EMULATOR "${CR10_QEMU_AARCH64};-L;/usr/aarch64-linux-gnu"
+        CACHE STRING "Runs aarch64 binaries on the build machine")
+  endif()
 endif()

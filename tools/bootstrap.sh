@@ -18,9 +18,11 @@ for arg in "$@"; do
     # native ones serve the cross build. libevdev-dev is Multi-Arch: same and installs as
     # :arm64 beside the native one. libyaml-cpp-dev is not co-installable across architectures
     # (no Multi-Arch field), so its arm64 package is unpacked into a private overlay instead (see
-    # below) and only the runtime library libyaml-cpp0.7:arm64 is installed.
+    # below) and only the runtime library libyaml-cpp0.7:arm64 is installed. The arm64 C and C++
+    # run-time libraries are what qemu-aarch64 runs the tests against.
     --arm64) arm64=1
-             packages+=(g++-aarch64-linux-gnu qemu-user libevdev-dev:arm64 libyaml-cpp0.7:arm64) ;;
+             packages+=(g++-aarch64-linux-gnu qemu-user libevdev-dev:arm64 libyaml-cpp0.7:arm64
+                        libc6:arm64 libstdc++6:arm64) ;;
     --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
     --package) packages+=(dpkg-dev file fakeroot systemd debootstrap) ;;
     --jitter) packages+=(rt-tests) ;;
