@@ -41,6 +41,9 @@ add_subdirectory(hal)
 add_subdirectory(firmware)
 add_subdirectory(tools)
 
+# Installation rules and the Debian package (after every program is defined).
+include(cmake/packaging.cmake)
+
 if(CR10_BUILD_TESTS)
   enable_testing()
   find_package(Catch2 2.13 REQUIRED)
