@@ -1,6 +1,7 @@
 # control: pure math. Links Eigen and nothing else.
 add_library(control STATIC
   src/shaping.cpp
+  src/path_shaping.cpp
   src/kinematics.cpp
   src/ik.cpp
   src/limits.cpp

@@ -13,6 +13,8 @@ const char* to_string(ShapingMode mode) noexcept {
       return "paper";
     case ShapingMode::kHumanized:
       return "humanized";
+    case ShapingMode::kPath:
+      return "path";
   }
   return "unknown";
 }
@@ -24,6 +26,8 @@ bool parse_shaping_mode(std::string_view text, ShapingMode& out) noexcept {
     out = ShapingMode::kPaper;
   } else if (text == "humanized") {
     out = ShapingMode::kHumanized;
+  } else if (text == "path") {
+    out = ShapingMode::kPath;
   } else {
     return false;
   }
@@ -42,7 +46,7 @@ bool finite(T v) noexcept {
 template <typename T>
 const char* ShapingParams<T>::validate() const noexcept {
   if (mode != ShapingMode::kDirect && mode != ShapingMode::kPaper &&
-      mode != ShapingMode::kHumanized) {
+      mode != ShapingMode::kHumanized && mode != ShapingMode::kPath) {
     return "mode: not a known shaping mode";
   }
   if (!finite(alpha) || !(alpha > T(0)) || alpha > T(1)) {
@@ -248,7 +252,7 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
   if (!(curvature >= p.curvature_min) || !(curvature <= p.curvature_max)) {
     curvature = std::clamp(finite(curvature) ? curvature : p.curvature_max, p.curvature_min,
                            p.curvature_max);
-    if (p.mode != ShapingMode::kDirect && !first) {
+    if (p.mode != ShapingMode::kDirect && p.mode != ShapingMode::kPath && !first) {
       out.flags |= kShapeCurvatureClamped;
     }
   }
@@ -258,6 +262,7 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
   T gain_target = first ? gain_ : T(1);
   switch (first ? ShapingMode::kDirect : p.mode) {
     case ShapingMode::kDirect:
+    case ShapingMode::kPath:  // the path shaper retimes along the path; here g = 1
       break;
     case ShapingMode::kPaper:
       gain_target = std::cbrt(p.curvature_ref / curvature);

@@ -14,13 +14,14 @@
 namespace cr10::control {
 
 //! Shaping law selector. kDirect: traditional teleoperation; kPaper: the published law;
-//! kHumanized: the law on the executed path (beta = -1/3), the default.
-enum class ShapingMode : std::uint8_t { kDirect, kPaper, kHumanized };
+//! kHumanized: the law on the executed path (beta = -1/3), the default; kPath: the law along the
+//! buffered intended path with bounded lag (control/path_shaping.hpp; Shaper passes V unchanged).
+enum class ShapingMode : std::uint8_t { kDirect, kPaper, kHumanized, kPath };
 
-//! Name of a mode: "direct", "paper", "humanized". Never null.
+//! Name of a mode: "direct", "paper", "humanized", "path". Never null.
 [[nodiscard]] const char* to_string(ShapingMode mode) noexcept;
 
-//! Parses "direct", "paper" or "humanized" (exact, lower case) into out.
+//! Parses "direct", "paper", "humanized" or "path" (exact, lower case) into out.
 //! @return true on success; on failure out is left unchanged.
 [[nodiscard]] bool parse_shaping_mode(std::string_view text, ShapingMode& out) noexcept;
 
@@ -122,7 +123,7 @@ struct ShapingOutput {
 //! w_hat is exact on a circle at any tau, only delayed. With accel_tau_s = 0 (published):
 //! a = (V - V_prev)/dt (dt guarded), a_hat = alpha*a + (1-alpha)*a_hat, w_hat = |V x a_hat|/|V|^2.
 //! C_hat = w_hat/|V|. Then, by mode:
-//!  - direct:    g = 1.
+//!  - direct:    g = 1. Also path: its timing is done by PathShaper, so Shaper passes V through.
 //!  - paper:     g = (C/C_ref)^(-1/3), C = clamp(C_hat): the published v_h = |V|*C^(-1/3), whose
 //!               constant factor C_ref^(1/3) is part of the published K_v; normalising by C_ref
 //!               keeps g near 1 and leaves the exponent as published (beta = -1/4 executed).

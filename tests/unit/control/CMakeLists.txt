@@ -1,5 +1,6 @@
 # Unit tests of control.
 cr10_test(test_shaping SOURCES test_shaping.cpp LIBS control alloc_counter)
+cr10_test(test_path_shaping SOURCES test_path_shaping.cpp LIBS control alloc_counter)
 cr10_test(test_kinematics SOURCES test_kinematics.cpp LIBS control alloc_counter)
 cr10_test(test_dynamics SOURCES test_dynamics.cpp LIBS control alloc_counter)
 cr10_test(test_ik SOURCES test_ik.cpp LIBS control alloc_counter)

@@ -1,0 +1,257 @@
+#pragma once
+// Path-preserving shaping (mode `path`, DESIGN.md section 3b): the operator's intended path is
+// buffered, and a reference point moves along it by arc length at v = K*C^(-1/3), C the curvature
+// of the buffered path at the reference. The geometry is the operator's; only the timing changes.
+//
+// Units: SI in the motion plane (m, s, m/s). The caller passes the operator's intended velocity
+// K_v*V_i [m/s] and the commanded TCP position [m]; the result is a task velocity [m/s].
+//
+// Real-time safety: PathShaper holds a fixed-capacity buffer (std::array, sized at compile time);
+// step() is allocation-free, exception-free, lock-free, reads no clock (dt is an argument),
+// rejects NaN/Inf at the boundary and keeps every state variable in the range stated beside it.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace cr10::control {
+
+//! Arc-length spacing of the buffered path samples [m]. The path is resampled at this spacing,
+//! so the buffer size depends on path length, not on the tick or the operator's speed.
+inline constexpr double kPathSampleSpacingM = 0.0005;
+//! Largest lag_max_m that validate() accepts [m].
+inline constexpr double kPathLagLimitM = 0.2;
+//! Largest window_m that validate() accepts [m].
+inline constexpr double kPathWindowLimitM = 0.05;
+//! Largest operator travel in one tick that validate() accepts, input_limit_mps*dt_max_s [m].
+inline constexpr double kPathStepLimitM = 0.1;
+//! Buffer capacity [samples]: the largest lag, the largest window behind the reference (half
+//! for the curvature at the reference, half for the samples whose estimate is still open), one
+//! tick of the largest operator travel, at the sample spacing, plus 8 spare samples.
+inline constexpr std::size_t kPathBufferCapacity =
+    static_cast<std::size_t>((kPathLagLimitM + kPathWindowLimitM + kPathStepLimitM) /
+                             kPathSampleSpacingM) +
+    8;
+
+//! Speed plan along the buffered path.
+enum class PathPlan : std::uint8_t {
+  //! v = K*C(sigma)^(-1/3) with K from the operator's mean speed; the lag guards act only when
+  //! the lag reaches its bounds (the DESIGN 3b prototype).
+  kBareLaw,
+  //! Receding horizon over the buffered lag: K is held at its nominal value unless the law, run
+  //! with that K over the known path ahead (up to the operator point, operator speed held), would
+  //! cross a lag bound or the stopping reserve there; then K moves just enough, early.
+  kHorizon,
+};
+
+//! Name of a plan: "bare", "horizon". Never null.
+[[nodiscard]] const char* to_string(PathPlan plan) noexcept;
+
+//! Bits of PathOutput::flags: which bound or guard acted on this tick.
+enum PathFlag : std::uint32_t {
+  kPathLagMetres = 1u << 0,          //!< lag_max_m guard raised the speed (the law yielded)
+  kPathLagSeconds = 1u << 1,         //!< lag_max_s guard raised the speed (the law yielded)
+  kPathNotAhead = 1u << 2,           //!< stop-before-the-operator guard capped the speed
+  kPathSpeedLimited = 1u << 3,       //!< speed_max or the normal-acceleration look-ahead capped v
+  kPathAccelLimited = 1u << 4,       //!< tangential acceleration limited at accel_max_mps2
+  kPathJerkLimited = 1u << 5,        //!< tangential jerk limited at jerk_max_mps3
+  kPathInputRejected = 1u << 6,      //!< NaN/Inf/out-of-range input: zero output, buffer dropped
+  kPathBufferFull = 1u << 7,         //!< buffer full: reference pushed forward (never expected)
+  kPathFinishing = 1u << 8,          //!< stick centred: the reference finishes the buffered path
+  kPathIdle = 1u << 9,               //!< no stroke buffered; output holds the last end point
+  kPathDtClamped = 1u << 10,         //!< dt outside [dt_min_s, dt_max_s], clamped
+  kPathCurvatureClamped = 1u << 11,  //!< C at the reference clamped to [curvature_min, _max]
+  kPathPlanYielded = 1u << 12,       //!< horizon plan moved K off its nominal value
+  kPathPositionClamped = 1u << 13,   //!< a hard lag clamp moved sigma (accel/jerk not honoured)
+  kPathStrokeStart = 1u << 14,       //!< a new stroke began on this tick (buffer at p_cmd)
+  kPathFeedbackLimited = 1u << 15,   //!< position feedback capped at feedback_max_mps
+};
+
+//! Parameters of the path shaper. Defaults are the product defaults; validate() checks ranges.
+//!
+//! Lag defaults: 50 mm and 0.3 s. 50 mm is the DESIGN 3b prototype allowance (0.3 s at the study's
+//! 0.16 m/s); 0.3 s keeps a slow operator's lag short (at 0.05 m/s the metre bound alone would
+//! allow 1 s). The constant-speed ellipse needs about 35 mm of lag swing for the law; the stopping
+//! reserve takes about 10 mm at 0.16 m/s, so 50 mm is the smallest round bound that holds the
+//! ellipse's beta within 0.02 of -1/3 (measured, tests/unit/control/test_path_shaping.cpp).
+struct PathParams {
+  //! Speed plan along the path. kBareLaw: measured closer to -1/3 than kHorizon at 50 mm/0.3 s
+  //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
+  PathPlan plan = PathPlan::kBareLaw;
+  //! Reference never more than this arc length behind the operator point [m], (0, 0.2].
+  double lag_max_m = 0.05;
+  //! ... nor more than this operator-motion time behind [s], (0, 2]: the reference is at most
+  //! where the operator was lag_max_s of stick motion ago. A centred stick stops that clock, so
+  //! finishing the buffer after a stop is bounded by lag_max_m and the braking, not by this.
+  double lag_max_s = 0.3;
+  //! Arc-length window of the curvature estimate [m], [4 * sample spacing, 0.05]: the turning angle
+  //! between the chords over window/2 behind and ahead of a sample, divided by window/2 (exact on
+  //! a circle). Smaller than the tightest study radius (7 mm, sine peaks) times 1.5.
+  double window_m = 0.01;
+  double speed_max_mps = 0.3;   //!< tangential speed cap of the reference [m/s], (0, 2]
+  double accel_max_mps2 = 3.0;  //!< tangential acceleration bound [m/s^2], (0, 50]
+  double jerk_max_mps3 = 60.0;  //!< tangential jerk bound [m/s^3], (0, 5000]
+  //! Normal (centripetal) acceleration bound, v^2*C, with look-ahead braking [m/s^2], (0, 100].
+  //! Only cusps and corners reach it; the study shapes need at most 1.5 m/s^2 under the law.
+  double accel_normal_max_mps2 = 5.0;
+  //! Fraction of accel_max_mps2 the guards plan to brake with [-], [0.2, 0.9]: the rest is
+  //! headroom for the speed tracker.
+  double brake_fraction = 0.6;
+  //! Time constant of the speed tracker (feed-forward plus first order, then accel and jerk
+  //! limits) [s], [0.004, 0.2].
+  double tau_v_s = 0.02;
+  double k_pos_per_s = 10.0;       //!< position feedback gain to the reference [1/s], [0, 50]
+  double feedback_max_mps = 0.05;  //!< cap of the feedback term [m/s], (0, 1]
+  //! Forgetting time constant of K, in operator-motion time [s], [0.1, 20]. K = sum(C^(1/3)*ds)
+  //! / sum(dt) over the operator's recent path, so the law takes the operator's time over it.
+  //! Also the time constant of the speed level s_bar that weighs the prior.
+  double tau_k_s = 2.0;
+  //! Prior of K at a stroke start, as the curvature C_ref with K = s_bar*C_ref^(1/3) [1/m],
+  //! [curvature_min, curvature_max]. 8.39 1/m: the arc mean of C^(1/3), cubed, of the study's
+  //! Ellipse 1 (0.13 x 0.065 m).
+  double curvature_ref_per_m = 8.39;
+  //! Path the prior is worth at a stroke start [m], (0, 10], forgotten with tau_k_s.
+  double ref_prior_m = 0.1;
+  //! Clamp of C [1/m], 0 < min < max. min bounds the law's speed on straight parts.
+  double curvature_min_per_m = 1.0;
+  double curvature_max_per_m = 1000.0;
+  //! |v_op| below this is a centred stick [m/s], (0, 0.1]: 0.02 stick units at K_v = 0.2 m/s.
+  double deadband_mps = 0.004;
+  //! |v_op| per axis beyond this is rejected [m/s], (0, 2].
+  double input_limit_mps = 1.0;
+  //! |p_cmd| per axis beyond this is rejected [m], (0, 100].
+  double position_limit_m = 5.0;
+  //! Nominal tick [s], [dt_min_s, dt_max_s]; validate() checks k_pos*dt and the buffer with it.
+  double period_s = 0.008;
+  //! dt guard [s], 0 < dt_min_s < dt_max_s <= 0.1; dt outside is clamped (kPathDtClamped).
+  double dt_min_s = 0.0005;
+  double dt_max_s = 0.05;
+
+  //! Checks every field, and that the buffer (kPathBufferCapacity) holds lag_max_m plus a window
+  //! plus one tick of travel at input_limit_mps*dt_max_s.
+  //! @return nullptr if valid, else a static string naming the field.
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+//! Result of one path-shaping step. All zero (flags aside) when the input was rejected.
+struct PathOutput {
+  double vx_mps;   //!< task velocity: secant feed-forward + k_pos*(p_ref - p_cmd) [m/s]
+  double vy_mps;   //!< |v| <= speed_max_mps + feedback_max_mps
+  double ref_x_m;  //!< reference point on the buffered path after this tick [m]
+  double ref_y_m;
+  double op_x_m;  //!< operator's intended point, end of the buffer [m]
+  double op_y_m;
+  double sigma_m;          //!< arc position of the reference along the stroke [m], [0, 1000]
+  double s_op_m;           //!< arc position of the operator along the stroke [m], >= sigma_m
+  double lag_m;            //!< s_op - sigma [m], [0, lag_max_m]
+  double lag_s;            //!< operator-motion time since the operator was at sigma [s]
+  double curvature_per_m;  //!< C of the buffered path at the reference, clamped [1/m]; 0 idle
+  double speed_mps;        //!< reference speed along the path [m/s], [0, speed_max_mps]
+  double accel_mps2;       //!< reference tangential acceleration [m/s^2], |.| <= accel_max
+  double gain_k;           //!< K in use, v = K*C^(-1/3) [m^(2/3)/s]; 0 idle
+  std::uint32_t flags;     //!< PathFlag bits
+};
+
+//! Path-preserving shaper, one per operator input stream. Fixed capacity, no allocation after
+//! construction, noexcept, no clock.
+//!
+//! Per tick: a stroke starts when |v_op| leaves the deadband while idle; the buffer then starts at
+//! p_cmd. While moving, p_op += v_op*dt and the polyline is resampled every kPathSampleSpacingM of
+//! arc, each sample stamped with the operator-motion time. C at each sample is the chord turning
+//! angle over +-window/2 (fewer samples near the ends). The reference speed target is
+//! K*C(sigma)^(-1/3), K = sum(C^(1/3) ds)/sum(dt) over the operator's recent path (so the law's
+//! time over a path is the operator's: completion time kept, and an operator who follows the law
+//! already is reproduced), adjusted by the plan; then the guards, each a
+//! braking curve v = sqrt(c^2 + 2*a_b*d) - c (a_b = brake_fraction*accel_max, c = a_b*(tau_v +
+//! a_b/jerk)): not ahead of the operator if it stopped now, not behind the lag_max_m wall, not
+//! behind the lag_max_s wall (known lag_max_s ahead from the buffer), speed_max, and
+//! sqrt(a_n/C) braked back along the path. The tracker follows the target at tau_v, with the
+//! target's rate along the path as feed-forward (no lag), within the accel and jerk bounds; hard
+//! clamps keep sigma inside [walls, s_op] whatever happens (flag). With the stick centred the
+//! operator point and its clock stop; the reference brakes into the end of the buffer, and the
+//! shaper goes idle, holding the end point by the feedback term.
+class PathShaper {
+ public:
+  //! @param p valid parameters (check with validate() first; invalid ones give zero output).
+  explicit PathShaper(const PathParams& p) noexcept;
+
+  //! Replaces the parameters, keeping the stroke; call between ticks. Invalid p are ignored.
+  //! @return true if p was valid and applied.
+  bool set_params(const PathParams& p) noexcept;
+
+  //! Drops the buffer and the hold point (deadman release, fault): the next step outputs zero
+  //! until a stroke starts.
+  void reset() noexcept;
+
+  //! One tick. @param v_op_x_mps, v_op_y_mps the operator's intended velocity K_v*V_i [m/s];
+  //! @param p_cmd_x_m, p_cmd_y_m the commanded TCP position now [m]; @param dt_s time since the
+  //! previous tick [s], clamped to [dt_min_s, dt_max_s]. @return the task velocity and the state;
+  //! finite and bounded for any input.
+  [[nodiscard]] PathOutput step(double v_op_x_mps, double v_op_y_mps, double p_cmd_x_m,
+                                double p_cmd_y_m, double dt_s) noexcept;
+
+  //! True when no stroke is buffered (reference caught up and the stick centred, or after reset).
+  [[nodiscard]] bool idle() const noexcept { return idle_; }
+
+  //! Current parameters.
+  [[nodiscard]] const PathParams& params() const noexcept { return params_; }
+
+ private:
+  struct Sample {
+    double x_m;  //!< position [m], |.| <= position_limit_m + lag
+    double y_m;
+    double s_m;  //!< arc position [m], [0, kArcRebaseM + lag]
+    double t_s;  //!< operator-motion time at this point [s], [0, kTimeRebaseS]
+    double c13;  //!< C^(1/3) of the clamped curvature [m^(-1/3)], or -1 if unknown
+    bool final;  //!< c13 computed with the full window
+  };
+
+  void cache_params() noexcept;
+  void start_stroke(double x_m, double y_m) noexcept;
+  void push_operator(double x_m, double y_m, double ds_m, double t0_s, double t1_s) noexcept;
+  void push_sample(double x_m, double y_m, double s_m, double t_s) noexcept;
+  void update_curvatures() noexcept;
+  void rebase() noexcept;
+  [[nodiscard]] const Sample& at(std::size_t i) const noexcept;  // i: 0 = oldest
+  [[nodiscard]] Sample& at(std::size_t i) noexcept;
+  [[nodiscard]] double sample_c13(std::size_t i, double neutral) const noexcept;
+  [[nodiscard]] double c13_at(double s_m, double neutral) const noexcept;
+  void point_at(double s_m, double& x_m, double& y_m) const noexcept;
+  [[nodiscard]] double op_time_at(double s_m) const noexcept;
+  [[nodiscard]] bool time_wall(double& s_wall_m, double& v_wall_mps) const noexcept;
+  [[nodiscard]] double braking_speed(double d_m) const noexcept;
+  [[nodiscard]] double braking_slope(double d_m) const noexcept;
+
+  PathParams params_;
+  bool params_valid_ = false;
+  std::array<Sample, kPathBufferCapacity> buf_{};
+  std::size_t first_ = 0;                 //!< ring index of the oldest sample, [0, capacity)
+  std::size_t count_ = 0;                 //!< samples held, [0, capacity]
+  std::size_t half_window_samples_ = 10;  //!< window_m/2 in samples, [2, 50]
+  double a_brake_mps2_ = 1.8;             //!< a_b = brake_fraction*accel_max [m/s^2]
+  double brake_c_mps_ = 0.1;              //!< c of the braking curve [m/s], [0, 1e3]
+
+  bool idle_ = true;
+  bool has_hold_ = false;   //!< hold point valid (false after reset)
+  bool finishing_ = false;  //!< stick centred during a stroke
+  double hold_x_m_ = 0.0;   //!< end point of the last stroke [m]
+  double hold_y_m_ = 0.0;
+  double op_x_m_ = 0.0;  //!< operator point (head) [m]
+  double op_y_m_ = 0.0;
+  double s_op_m_ = 0.0;           //!< operator arc [m], [0, kArcRebaseM + step]
+  double t_op_s_ = 0.0;           //!< operator-motion time [s], [0, kTimeRebaseS + dt]
+  double v_op_mps_ = 0.0;         //!< |v_op| of the last tick [m/s], [0, input_limit*sqrt 2]
+  double sigma_m_ = 0.0;          //!< reference arc [m], [s_op - lag_max_m, s_op]
+  double v_mps_ = 0.0;            //!< reference speed [m/s], [0, speed_max]
+  double a_mps2_ = 0.0;           //!< reference accel [m/s^2], [-accel_max, accel_max]
+  double speed_level_mps_ = 0.0;  //!< s_bar [m/s], [0, input_limit*sqrt 2]
+  double k_num_ = 0.0;      //!< forgotten sum of C^(1/3)*ds [m^(2/3)], [0, c13_hi*speed*tau_k]
+  double k_den_s_ = 0.0;    //!< forgotten sum of operator dt [s], [0, tau_k_s + 2*dt_max]
+  double k_num1_ = 0.0;     //!< first section of k_num_ [m^(2/3)], same range
+  double k_den1_s_ = 0.0;   //!< first section of k_den_s_ [s], same range
+  double k_prior_m_ = 0.0;  //!< remaining weight of the prior [m], [0, ref_prior_m]
+  double c13_ref_ = 2.03;   //!< curvature_ref^(1/3) [m^(-1/3)]
+  double c13_lo_ = 1.0;     //!< curvature_min^(1/3)
+  double c13_hi_ = 10.0;    //!< curvature_max^(1/3)
+};
+
+}  // namespace cr10::control
