@@ -2,6 +2,10 @@
 cr10_test(test_core
   SOURCES test_core.cpp
   LIBS firmware_app firmware_core firmware_config hal_host platform alloc_counter)
+# Stop requests, the hold at the measured pose, re-arm rules, log errors, fault causes.
+cr10_test(test_stop_rearm
+  SOURCES test_stop_rearm.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host platform)
 cr10_test(test_preflight
   SOURCES test_preflight.cpp
   LIBS firmware_app)
@@ -64,3 +68,7 @@ add_dependencies(test_study_tools cr10-record cr10-replay cr10-analyze cr10-stud
 target_compile_definitions(test_study_tools PRIVATE
   CR10_RECORD_BIN="$<TARGET_FILE:cr10-record>" CR10_REPLAY_BIN="$<TARGET_FILE:cr10-replay>"
   CR10_ANALYZE_BIN="$<TARGET_FILE:cr10-analyze>" CR10_STUDY_BIN="$<TARGET_FILE:cr10-study>")
+# The closed-loop simulated operator (operator:SHAPE) on the whole core (docs/operator-model.md).
+cr10_test(test_tracking_operator_loop
+  SOURCES test_tracking_operator_loop.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host analysis platform)

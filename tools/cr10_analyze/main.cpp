@@ -55,6 +55,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "cr10-analyze: %s\n", error.c_str());
       return 1;
     }
+    for (const std::string& w : log.warnings) {
+      std::fprintf(stderr, "cr10-analyze: warning: %s: %s\n", path.c_str(), w.c_str());
+    }
     cr10::analysis::NamedRun run;
     run.name = path;
     run.mode = log.mode;

@@ -61,6 +61,7 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
                              options.measure_compute ? &stage_clock : nullptr);
 
   firmware::CsvLogger logger(*ring, config.model);
+  summary.log_path = options.log_path;
   if (!options.log_path.empty() && !logger.open(options.log_path, error)) {
     summary.error = error;
     link.deactivate();
@@ -94,8 +95,8 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   const double end_s = options.duration_s > 0.0       ? options.duration_s
                        : options.session_end_s >= 0.0 ? options.session_end_s + options.settle_s
                                                       : 1e18;
-  bool stop_requested = false;
   double next_progress_s = 1.0;
+  double stop_request_s = -1.0;  // when the stop request reached the core [s]
 
   if (options.realtime) {
     if (options.enter_realtime) {
@@ -132,23 +133,35 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
       options.progress(t_s);
       next_progress_s += 1.0;
     }
-    if (options.stop_flag != nullptr && options.stop_flag->load() && !stop_requested) {
-      stop_requested = true;
-    }
-    const bool at_rest = core.state() == firmware::CoreState::kIdle ||
-                         (core.state() == firmware::CoreState::kFault && core.initialized());
-    if ((t_s >= end_s || stop_requested) && at_rest) {
+    // SAFETY-CRITICAL: every way a run ends is a stop request that the core acts on like a
+    // deadman release (controlled stop within the deceleration limits); the loop is left only
+    // when the commanded motion is at rest, never while the arm moves.
+    if (!core.stop_requested()) {
+      if (options.stop_flag != nullptr && options.stop_flag->load()) {
+        summary.stop_reason = "stop request (signal)";
+      } else if (t_s >= end_s) {
+        summary.stop_reason = options.duration_s > 0.0 ? "end of --duration" : "end of input";
+      }
+      if (!summary.stop_reason.empty()) {
+        core.request_stop();
+        stop_request_s = t_s;
+      }
+    } else if (core.at_rest()) {
+      summary.stop_time_s = t_s - stop_request_s;
       break;
-    }
-    if (stop_requested && t_s >= end_s + 10.0) {
-      break;  // a stop that cannot complete (e.g. the link is gone): give up after 10 s
-    }
-    if (t_s >= end_s + 30.0) {
+    } else if (t_s - stop_request_s > kStopTimeout_s) {
+      // Unreachable with a working limiter (a stop takes well under a second); reported as a
+      // run-time failure, never taken silently.
+      summary.stop_time_s = t_s - stop_request_s;
+      summary.stop_error =
+          "the controlled stop did not complete within " + std::to_string(kStopTimeout_s) + " s";
       break;
     }
   }
   logger.stop();
   link.deactivate();
+  summary.log_rows = logger.rows_written();
+  summary.log_error = logger.error();
 
   const firmware::CoreStats& st = core.stats();
   summary.ticks = st.ticks;
@@ -231,6 +244,29 @@ void print_summary(const RunSummary& s, std::FILE* out) {
   std::fprintf(out, "final state      %s, faults 0x%x (seen 0x%x), faults entered %llu\n",
                firmware::to_string(s.final_state), s.faults, s.fault_causes_seen,
                static_cast<unsigned long long>(s.faults_entered));
+  for (unsigned b = 0; b < firmware::kFaultBitCount; ++b) {
+    const std::uint32_t bit = 1U << b;
+    if ((s.fault_causes_seen & bit) != 0U) {
+      std::fprintf(out, "fault cause      %s: %s%s\n", firmware::fault_name(bit),
+                   firmware::fault_text(bit),
+                   (s.faults & bit) != 0U ? " (latched at the end)" : "");
+    }
+  }
+  if (!s.stop_reason.empty()) {
+    std::fprintf(out, "stopped by       %s, at rest %.3f s later\n", s.stop_reason.c_str(),
+                 s.stop_time_s);
+  }
+  if (!s.stop_error.empty()) {
+    std::fprintf(out, "STOP FAILED      %s\n", s.stop_error.c_str());
+  }
+  if (!s.log_path.empty()) {
+    if (s.log_error.empty()) {
+      std::fprintf(out, "log              %llu rows to %s\n",
+                   static_cast<unsigned long long>(s.log_rows), s.log_path.c_str());
+    } else {
+      std::fprintf(out, "log              FAILED: %s\n", s.log_error.c_str());
+    }
+  }
 }
 
 }  // namespace cr10::app

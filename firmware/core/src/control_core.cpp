@@ -35,12 +35,59 @@ void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
     case control::ShapingMode::kPaper:
       return control::ShapingMode::kHumanized;
     case control::ShapingMode::kHumanized:
+    case control::ShapingMode::kPath:
       return control::ShapingMode::kDirect;
   }
   return control::ShapingMode::kDirect;
 }
 
+[[nodiscard]] bool robot_flags(std::uint32_t fault_flags) noexcept {
+  return (fault_flags & (hal::kFeedbackFaultAlarm | hal::kFeedbackFaultDrive |
+                         hal::kFeedbackFaultRejected)) != 0U;
+}
+
+struct FaultInfo {
+  std::uint32_t bit;
+  const char* name;
+  const char* text;
+};
+constexpr FaultInfo kFaultInfo[kFaultBitCount] = {
+    {kFaultInputStale, "input-stale", "joystick input stale (no sample within input_timeout_s)"},
+    {kFaultJoystickLost, "joystick-lost", "joystick disconnected or reporting a fault"},
+    {kFaultFeedbackStale, "feedback-stale",
+     "robot feedback stale (no frame within feedback_timeout_s)"},
+    {kFaultLink, "link", "robot link lost, or a command could not be handed to it"},
+    {kFaultRobot, "robot-alarm",
+     "the robot reports an alarm, a drive fault or a rejected command, or left the enabled state"},
+    {kFaultNumeric, "numeric", "NaN/Inf or out-of-range value inside the pipeline"},
+    {kFaultStopButton, "stop-button", "the operator pressed the stop button"},
+    {kFaultTracking, "tracking",
+     "measured joints too far from the commanded ones (tracking_error_max_rad)"},
+    {kFaultFeedbackRange, "feedback-range", "measured joints beyond the position limits"},
+    {kFaultFeedbackInvalid, "feedback-invalid", "robot feedback not finite (NaN/Inf)"},
+    {kFaultCommandStep, "command-step",
+     "a command stepped further than the joint speed limits allow"},
+};
+
 }  // namespace
+
+const char* fault_name(std::uint32_t bit) noexcept {
+  for (const FaultInfo& f : kFaultInfo) {
+    if (f.bit == bit) {
+      return f.name;
+    }
+  }
+  return "?";
+}
+
+const char* fault_text(std::uint32_t bit) noexcept {
+  for (const FaultInfo& f : kFaultInfo) {
+    if (f.bit == bit) {
+      return f.text;
+    }
+  }
+  return "unknown fault";
+}
 
 const char* CoreConfig::validate() const noexcept {
   if (!finite_in(period_s, 0.001, 0.05)) {
@@ -139,6 +186,21 @@ void ControlCore::enter_fault(std::uint32_t cause) noexcept {
   }
 }
 
+void ControlCore::reseed_from(const control::Vec6& q_meas_rad) noexcept {
+  const control::Vec6 q =
+      q_meas_rad.cwiseMax(model_.limits.q_min_rad).cwiseMin(model_.limits.q_max_rad);
+  limiter_.reset(q);
+  dls_.reset();
+  q_step_origin_ = q;
+}
+
+bool ControlCore::at_rest() const noexcept {
+  if (!initialized_) {
+    return true;  // nothing was ever commanded
+  }
+  return (state_ == CoreState::kIdle || state_ == CoreState::kFault) && limiter_.stopped();
+}
+
 void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   std::int64_t t_stage = stage_clock_ != nullptr ? stage_clock_->now_ns() : 0;
   const std::int64_t t_begin = t_stage;
@@ -162,6 +224,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   // ---- 2. Supervise: watchdogs, deadman, device and numeric faults, state machine. ----
   // SAFETY-CRITICAL: every cause found here leads to FAULT and a controlled stop below.
   std::uint32_t cause = config_valid_ ? 0U : static_cast<std::uint32_t>(kFaultNumeric);
+  std::uint32_t events = stop_requested_ ? static_cast<std::uint32_t>(kEventStopRequested) : 0U;
   bool joy_ok = false;
   switch (joy_status) {
     case hal::DeviceStatus::kOk:
@@ -187,8 +250,11 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
 
   bool fb_ok = false;
   const control::Vec6 q_meas = to_vec(feedback_.q_rad);
+  const control::Vec6 qd_meas = to_vec(feedback_.qd_radps);
   switch (fb_status) {
     case hal::DeviceStatus::kOk: {
+      const bool finite =
+          q_meas.allFinite() && qd_meas.allFinite() && to_vec(feedback_.tau_nm).allFinite();
       bool in_range = true;
       for (int i = 0; i < control::kJoints; ++i) {
         in_range =
@@ -199,10 +265,11 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       if (now_ns - feedback_.receive_time_ns >
           static_cast<std::int64_t>(config_.feedback_timeout_s * 1e9)) {
         cause |= kFaultFeedbackStale;
+      } else if (!finite) {
+        cause |= kFaultFeedbackInvalid;
       } else if (!in_range) {
         cause |= kFaultFeedbackRange;
-      } else if ((feedback_.fault_flags & (hal::kFeedbackFaultAlarm | hal::kFeedbackFaultDrive |
-                                           hal::kFeedbackFaultRejected)) != 0U) {
+      } else if (robot_flags(feedback_.fault_flags)) {
         cause |= kFaultRobot;
       } else {
         fb_ok = true;
@@ -220,9 +287,16 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       }
       break;
     case hal::DeviceStatus::kDisconnected:
-    case hal::DeviceStatus::kFault:
       cause |= kFaultLink;
       break;
+    case hal::DeviceStatus::kFault:
+      // The robot's own fault (alarm, drive fault, rejected command) is told apart from a link
+      // that failed: the feedback of a faulted link says which.
+      cause |= robot_flags(feedback_.fault_flags) ? kFaultRobot : kFaultLink;
+      break;
+  }
+  if (!fb_ok) {
+    hold_reseed_ = true;
   }
 
   if (!initialized_ && fb_ok) {
@@ -230,11 +304,25 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     // the measurement may exceed by feedback_range_margin_rad); nothing is sent before this.
     const control::Vec6 q0 =
         q_meas.cwiseMax(model_.limits.q_min_rad).cwiseMin(model_.limits.q_max_rad);
-    limiter_.reset(q0);
-    dls_.reset();
+    reseed_from(q0);
     hold_pose_ = control::tcp_pose(model_, q0);
     initialized_ = true;
+    hold_reseed_ = false;
   }
+  // SAFETY-CRITICAL: hold where the arm is measured to be. After a tick without valid feedback
+  // (link loss, robot alarm, a re-activated link) the arm may have been moved meanwhile (jogged,
+  // hand-guided, a restarted controller): once the commanded motion is at rest, the hold is
+  // taken from the measurement, never from the stale command.
+  if (initialized_ && fb_ok && hold_reseed_ && limiter_.stopped() &&
+      (state_ == CoreState::kIdle || state_ == CoreState::kFault)) {
+    reseed_from(q_meas);
+    events |= kEventHoldReseeded;
+    hold_reseed_ = false;
+  }
+  // The arm is still and on its hold: the condition of every (re)activation.
+  const bool still =
+      fb_ok && qd_meas.cwiseAbs().maxCoeff() < kStillSpeed_radps &&
+      (q_meas - limiter_.q_cmd_rad()).cwiseAbs().maxCoeff() < kRearmHoldTolerance_rad;
   if (initialized_ && fb_ok &&
       (q_meas - limiter_.q_cmd_rad()).cwiseAbs().maxCoeff() > config_.tracking_error_max_rad) {
     cause |= kFaultTracking;
@@ -271,24 +359,34 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       // comes back with the deadman held has not been released.
       released_since_fault_ = released_since_fault_ || (joy_ok && !deadman);
       // Re-arm: the operator released the deadman and pressed it again, the arm is stopped.
-      if (released_since_fault_ && deadman_pressed && limiter_.stopped()) {
-        if (cause == 0U && fb_ok) {
+      if (released_since_fault_ && deadman_pressed && limiter_.stopped() && !stop_requested_) {
+        if (cause == 0U && fb_ok && !still) {
+          events |= kEventRearmRefused;  // the arm moves or is off its hold: press again
+        } else if (cause == 0U && fb_ok) {
           faults_ = 0;
           state_ = CoreState::kIdle;
+          reseed_from(q_meas);
+          events |= kEventHoldReseeded;
         } else if ((cause & kFaultLink) != 0U || fb_status == hal::DeviceStatus::kNotReady) {
           link_activation_requested_ = true;
         }
       }
       break;
     case CoreState::kIdle:
-      if (deadman && joy_ok && fb_ok && initialized_ && released_since_start_) {
-        state_ = CoreState::kActive;
-        hold_pose_ = control::tcp_pose(model_, limiter_.q_cmd_rad());
-        shaper_.reset();
+      if (deadman && joy_ok && fb_ok && initialized_ && released_since_start_ && !stop_requested_) {
+        if (!still) {
+          events |= kEventRearmRefused;  // waits (deadman held) until the arm is still
+        } else {
+          // Every activation starts from the measured joints.
+          reseed_from(q_meas);
+          state_ = CoreState::kActive;
+          hold_pose_ = control::tcp_pose(model_, limiter_.q_cmd_rad());
+          shaper_.reset();
+        }
       }
       break;
     case CoreState::kActive:
-      if (!deadman) {
+      if (!deadman || stop_requested_) {
         state_ = CoreState::kStopping;
       }
       break;
@@ -362,8 +460,36 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   stamp(Stage::kLimits, t_stage);
 
   // ---- 7. Write: the current tick's validated command, never a stale one. ----
+  // SAFETY-CRITICAL: nothing unvalidated reaches the robot. A command the arm cannot reach from
+  // where it is measured is refused and replaced by the hold at the measured joints; a step
+  // beyond the joint speed limits is refused likewise; stopped in FAULT without valid feedback,
+  // nothing is sent.
   std::int64_t sent_ns = -1;
-  if (initialized_ && limiter_.q_cmd_rad().allFinite()) {
+  if (initialized_ && fb_ok &&
+      (limiter_.q_cmd_rad() - q_meas).cwiseAbs().maxCoeff() > config_.tracking_error_max_rad) {
+    enter_fault(kFaultTracking);
+    reseed_from(q_meas);
+    events |= kEventHoldReseeded;
+  }
+  if (initialized_) {
+    const control::Vec6 step = (limiter_.q_cmd_rad() - q_step_origin_).cwiseAbs();
+    const control::Vec6 step_max = model_.limits.qd_max_radps.cwiseAbs() * (dt_s * (1.0 + 1e-9)) +
+                                   control::Vec6::Constant(1e-12);
+    if (!(step.array() <= step_max.array()).all()) {
+      enter_fault(kFaultCommandStep);
+      if (fb_ok) {
+        reseed_from(q_meas);
+        events |= kEventHoldReseeded;
+      } else {
+        limiter_.reset(q_step_origin_);  // keep the last command; nothing new is sent below
+      }
+    }
+  }
+  const bool withhold = state_ == CoreState::kFault && limiter_.stopped() && !fb_ok;
+  if (withhold) {
+    events |= kEventCommandWithheld;
+  }
+  if (initialized_ && !withhold && limiter_.q_cmd_rad().allFinite()) {
     hal::ServoCommand cmd;
     to_array(limiter_.q_cmd_rad(), cmd.q_rad);
     cmd.tick_time_ns = now_ns;
@@ -375,10 +501,13 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     } else {
       sent_ns = -1;
       if (ws != hal::DeviceStatus::kNotReady || state_ == CoreState::kActive) {
-        enter_fault(kFaultLink);
+        enter_fault(ws == hal::DeviceStatus::kFault && robot_flags(feedback_.fault_flags)
+                        ? kFaultRobot
+                        : kFaultLink);
       }
     }
   }
+  q_step_origin_ = limiter_.q_cmd_rad();
   stamp(Stage::kWrite, t_stage);
 
   // ---- 8. Record: one fixed-size record into the ring; drops are counted. ----
@@ -405,6 +534,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   record_.sent_time_ns = sent_ns >= 0 ? sent_ns - t0_ns_ : -1;
   record_.latency_ns = (sent_ns >= 0 && joy_ok) ? sent_ns - joy_.receive_time_ns : -1;
   record_.missed = missed;
+  record_.events = events;
   stamp(Stage::kRecord, t_stage);
   record_.compute_ns = stage_clock_ != nullptr ? t_stage - t_begin : 0;
   if (stage_clock_ != nullptr) {

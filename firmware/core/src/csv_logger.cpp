@@ -46,7 +46,7 @@ const char* csv_header() noexcept {
          "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,"
          "tau1_nm,tau2_nm,tau3_nm,tau4_nm,tau5_nm,tau6_nm,"
          "tcp_x_m,tcp_y_m,tcp_z_m,tcp_cmd_x_m,tcp_cmd_y_m,tcp_cmd_z_m,"
-         "input_t_s,sent_t_s,latency_ns,compute_ns,missed";
+         "input_t_s,sent_t_s,latency_ns,compute_ns,missed,events,fault_causes";
 }
 
 std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model) {
@@ -99,6 +99,21 @@ std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model)
   append_int(s, r.compute_ns);
   s += ',';
   append_int(s, r.missed);
+  s += ',';
+  append_int(s, r.events);
+  s += ',';
+  if (r.faults == 0U) {
+    s += "none";
+  }
+  for (unsigned b = 0; b < kFaultBitCount; ++b) {
+    const std::uint32_t bit = 1U << b;
+    if ((r.faults & bit) != 0U) {
+      if (s.back() != ',') {
+        s += '+';
+      }
+      s += fault_name(bit);
+    }
+  }
   return s;
 }
 
@@ -109,7 +124,18 @@ CsvLogger::~CsvLogger() {
   stop();
 }
 
+void CsvLogger::fail(const char* what) {
+  if (failed_) {
+    return;
+  }
+  failed_ = true;
+  const int err = errno;
+  error_ = std::string(what) + " '" + path_ + "' failed after " + std::to_string(rows_) +
+           " rows: " + (err != 0 ? std::strerror(err) : "unknown error");
+}
+
 bool CsvLogger::open(const std::string& path, std::string& error) {
+  path_ = path == "-" ? std::string("stdout") : path;
   if (path == "-") {
     file_ = stdout;
     owns_file_ = false;
@@ -121,8 +147,9 @@ bool CsvLogger::open(const std::string& path, std::string& error) {
     }
     owns_file_ = true;
   }
+  errno = 0;
   if (std::fprintf(file_, "%s\n", csv_header()) < 0) {
-    ++write_errors_;
+    fail("write to");
   }
   return true;
 }
@@ -135,16 +162,23 @@ std::size_t CsvLogger::drain() {
   std::size_t n = 0;
   TickRecord r;
   while (ring_.try_pop(r)) {
-    if (file_ != nullptr) {
+    if (file_ != nullptr && !failed_) {
       const std::string line = format_csv_row(r, model_);
+      errno = 0;
       if (std::fprintf(file_, "%s\n", line.c_str()) < 0) {
-        ++write_errors_;
+        fail("write to");
+      } else {
+        ++rows_;
       }
+    } else if (file_ == nullptr) {
+      ++rows_;
+    }
+    if (failed_) {
+      ++write_errors_;
     }
     if (observer_) {
       observer_(r);
     }
-    ++rows_;
     ++n;
   }
   return n;
@@ -156,8 +190,11 @@ void CsvLogger::start_thread(int interval_ms) {
   }
   thread_ = std::thread([this, interval_ms] {
     while (running_.load(std::memory_order_acquire)) {
-      if (drain() > 0 && file_ != nullptr) {
-        std::fflush(file_);
+      if (drain() > 0 && file_ != nullptr && !failed_) {
+        errno = 0;
+        if (std::fflush(file_) != 0) {
+          fail("write to");
+        }
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(interval_ms));
     }
@@ -170,9 +207,15 @@ void CsvLogger::stop() {
   }
   drain();
   if (file_ != nullptr) {
-    std::fflush(file_);
+    errno = 0;
+    if (!failed_ && (std::fflush(file_) != 0 || std::ferror(file_) != 0)) {
+      fail("write to");
+    }
     if (owns_file_) {
-      std::fclose(file_);
+      errno = 0;
+      if (std::fclose(file_) != 0) {
+        fail("closing");
+      }
     }
     file_ = nullptr;
   }

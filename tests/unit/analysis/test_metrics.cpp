@@ -204,6 +204,39 @@ TEST_CASE("a run log is read by column name and gives the metrics of its path", 
   CHECK(m.limit_active_fraction == Approx(0.25).margin(0.001));
   CHECK(m.latency.median_ns == 250000.0);
 
+  SECTION("a cut last line and rows with nan measurements are left out with warnings") {
+    std::string text = csv.str();
+    // Row 100 measured nothing valid (a FAULT with NaN feedback, as printf writes it).
+    std::size_t pos = 0;
+    for (int line = 0; line < 101; ++line) {
+      pos = text.find('\n', pos) + 1;
+    }
+    const std::size_t end = text.find('\n', pos);
+    std::string row = text.substr(pos, end - pos);
+    const std::size_t last_comma = row.rfind(',');
+    const std::size_t y_comma = row.rfind(',', last_comma - 1);
+    const std::size_t x_comma = row.rfind(',', y_comma - 1);
+    row = row.substr(0, x_comma) + ",nan,-nan" + row.substr(last_comma);
+    text.replace(pos, end - pos, row);
+    // A crash cut the last line mid-way (no line end).
+    text += "1500,30.000,ACTIVE,humanized,0.1,0.2,7";
+    std::istringstream cut(text);
+    RunLog l;
+    CsvError e;
+    REQUIRE(parse_run_log(cut, l, e));
+    CHECK(l.size() == static_cast<std::size_t>(n - 1));
+    REQUIRE(l.warnings.size() == 2U);
+    CHECK(l.warnings[0].find("last line cut") != std::string::npos);
+    CHECK(l.warnings[1].find("1 rows with non-finite measured values") != std::string::npos);
+    // A cut line that is not the last, or a nan in a column that is never allowed one, is an
+    // error still.
+    std::istringstream mid(csv.str().substr(0, 300) + "\n" + csv.str().substr(300));
+    CHECK_FALSE(parse_run_log(mid, l, e));
+    std::string bad_t = csv.str();
+    bad_t.replace(bad_t.find("\n1,0.008,") + 3, 5, "nan");  // t_s of tick 1
+    std::istringstream bt(bad_t);
+    CHECK_FALSE(parse_run_log(bt, l, e));
+  }
   SECTION("a missing column is named") {
     std::istringstream bad("t_s,joy_vx\n0,0\n0.1,0\n");
     RunLog l;

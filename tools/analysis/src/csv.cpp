@@ -64,6 +64,7 @@ std::optional<CsvTable> read_csv(std::istream& in, CsvError& error) {
   bool have_header = false;
   while (std::getline(in, raw)) {
     ++line_no;
+    const bool has_line_end = !in.eof();
     const std::string_view line = trim(raw);
     if (line.empty() || line.front() == '#') {
       continue;
@@ -86,6 +87,12 @@ std::optional<CsvTable> read_csv(std::istream& in, CsvError& error) {
       table.header_line_ = line_no;
       have_header = true;
       continue;
+    }
+    if (fields.size() != table.header_.size() && !has_line_end) {
+      table.warnings_.push_back(
+          "line " + std::to_string(line_no) + ": last line cut (" + std::to_string(fields.size()) +
+          " of " + std::to_string(table.header_.size()) + " fields, no line end): left out");
+      break;
     }
     if (fields.size() != table.header_.size()) {
       error = {line_no, "expected " + std::to_string(table.header_.size()) + " fields, found " +
@@ -123,6 +130,15 @@ bool parse_double(std::string_view text, double& out) noexcept {
   }
   out = v;
   return true;
+}
+
+bool is_nonfinite_number(std::string_view text) noexcept {
+  text = trim(text);
+  if (!text.empty() && (text.front() == '+' || text.front() == '-')) {
+    text.remove_prefix(1);
+  }
+  return text == "nan" || text == "inf" || text == "infinity" || text == "NaN" || text == "Inf" ||
+         text == "NAN" || text == "INF";
 }
 
 bool numeric_column(const CsvTable& table, std::string_view name, std::vector<double>& out,

@@ -52,7 +52,13 @@ struct RunSummary {
   double latency_median_ns = 0.0;  //!< joystick sample receipt -> command sent
   double latency_max_ns = 0.0;
   double limit_active_fraction = 0.0;  //!< ticks with any limit flag, of ACTIVE ticks
-  std::string error;                   //!< set when the run could not start
+  std::string stop_reason;             //!< what requested the stop that ended the run ("" if none)
+  double stop_time_s = 0.0;            //!< stop request -> commanded motion at rest [s]
+  std::string log_path;                //!< the run log ("" = none)
+  std::uint64_t log_rows = 0;          //!< rows written to the run log
+  std::string log_error;   //!< first write error of the run log ("" = none); exit code 1
+  std::string stop_error;  //!< the controlled stop did not complete ("" = it did); exit 1
+  std::string error;       //!< set when the run could not start
 };
 
 //! Runs a session. `joystick` and `link` must be init()ed; the link is activate()d here.
@@ -62,6 +68,10 @@ struct RunSummary {
 
 //! Prints the summary as the programs show it (a few aligned lines).
 void print_summary(const RunSummary& s, std::FILE* out);
+
+//! Longest a controlled stop may take before the run is ended as a failure [s]; a stop takes
+//! well under a second at the CR10's limits, so this is reached only if something is broken.
+inline constexpr double kStopTimeout_s = 5.0;
 
 //! The motion speed threshold used for completion time [m/s] (docs/evaluation.md).
 inline constexpr double kMotionSpeedThreshold_mps = 0.01;

@@ -26,6 +26,13 @@ namespace cr10::firmware {
 inline constexpr std::size_t kRecordRingCapacity = 4096;
 using RecordRing = platform::SpscRing<TickRecord, kRecordRingCapacity>;
 
+//! Largest measured joint speed at which the arm counts as still, for re-arming [rad/s]. Above
+//! it (the arm is being moved by hand, or still coasting) a re-arm is refused. The simulated and
+//! the CR10's speed sensors are well below it at rest (sim noise 1e-4 rad/s).
+inline constexpr double kStillSpeed_radps = 0.02;
+//! Largest distance of the measured joints from the hold at which a re-arm is accepted [rad].
+inline constexpr double kRearmHoldTolerance_rad = 0.02;
+
 //! Parameters of the core; validated once, applied between ticks.
 struct CoreConfig {
   double period_s = 0.008;              //!< tick period [s], [0.001, 0.05]
@@ -100,7 +107,19 @@ class ControlCore {
   [[nodiscard]] bool link_activation_requested() const noexcept {
     return link_activation_requested_;
   }
-  void link_reactivated() noexcept { link_activation_requested_ = false; }
+  void link_reactivated() noexcept {
+    link_activation_requested_ = false;
+    hold_reseed_ = true;  // the arm may have moved while the link was down
+  }
+  //! A stop request (SIGINT/SIGTERM, the end of the run's duration or of its input): from the
+  //! next tick on the core acts as on a deadman release (controlled stop from the commanded
+  //! state, within the deceleration limits, then IDLE) and arms nothing again. Latched;
+  //! idempotent; real-time safe. Call between ticks from the tick's thread.
+  void request_stop() noexcept { stop_requested_ = true; }
+  [[nodiscard]] bool stop_requested() const noexcept { return stop_requested_; }
+  //! True when nothing moves: no command was ever sent, or the commanded motion is at rest in
+  //! IDLE or FAULT. A run may end only here.
+  [[nodiscard]] bool at_rest() const noexcept;
   //! Counters.
   [[nodiscard]] const CoreStats& stats() const noexcept { return stats_; }
   //! The last record pushed (also when the ring was full).
@@ -112,6 +131,8 @@ class ControlCore {
 
  private:
   void enter_fault(std::uint32_t cause) noexcept;
+  //! Takes the hold from the measured joints (clamped into the position limits).
+  void reseed_from(const control::Vec6& q_meas_rad) noexcept;
   void stamp(Stage s, std::int64_t& t_prev) noexcept;
 
   const control::Cr10Model& model_;
@@ -135,6 +156,11 @@ class ControlCore {
   bool released_since_start_ = false;
   std::uint32_t buttons_prev_ = 0;
   bool link_activation_requested_ = false;
+  bool stop_requested_ = false;
+  //! Set after any tick without valid feedback (and on link re-activation): the arm may have
+  //! moved, so the next still tick takes the hold from the measurement.
+  bool hold_reseed_ = false;
+  control::Vec6 q_step_origin_ = control::Vec6::Zero();  //!< last sent command, or the reseed
   std::int64_t t0_ns_ = 0;
   std::int64_t last_tick_ns_ = 0;
   std::uint64_t command_sequence_ = 0;

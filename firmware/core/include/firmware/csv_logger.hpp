@@ -42,8 +42,14 @@ class CsvLogger {
   //! Stops the thread (if any), drains what is left, flushes and closes the file.
   void stop();
 
+  //! Rows handed to the file (all drained rows when there is no file) before any error.
   [[nodiscard]] std::uint64_t rows_written() const noexcept { return rows_; }
+  //! Rows that could not be written (after the first error nothing more is written).
   [[nodiscard]] std::uint64_t write_errors() const noexcept { return write_errors_; }
+  //! The first write error ("" = none), e.g. "write to 'x.csv' failed after 120 rows: No
+  //! space left on device". A closed pipe or stdout is a write error (SIGPIPE must be ignored).
+  //! Read after stop().
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
 
  private:
   RecordRing& ring_;
@@ -55,6 +61,12 @@ class CsvLogger {
   std::atomic<bool> running_{false};
   std::uint64_t rows_ = 0;
   std::uint64_t write_errors_ = 0;
+  std::string path_;
+  std::string error_;
+  bool failed_ = false;  //!< a write failed: the file is given up, the ring still drained
+
+  //! Records the first failure (errno) and gives the file up.
+  void fail(const char* what);
 };
 
 }  // namespace cr10::firmware

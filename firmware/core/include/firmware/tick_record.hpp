@@ -32,15 +32,36 @@ enum class CoreState : std::uint8_t {
 
 //! Fault causes, bits of TickRecord::faults (latched until re-arm).
 enum FaultBit : std::uint32_t {
-  kFaultInputStale = 1U << 0,     //!< joystick sample older than input_timeout_s
-  kFaultJoystickLost = 1U << 1,   //!< joystick disconnected or reports a fault
-  kFaultFeedbackStale = 1U << 2,  //!< robot feedback older than feedback_timeout_s
-  kFaultLink = 1U << 3,           //!< robot link disconnected, faulted, or a write failed
-  kFaultRobot = 1U << 4,          //!< the robot reports an alarm or left the enabled state
-  kFaultNumeric = 1U << 5,        //!< NaN/Inf or out-of-range value inside the pipeline
-  kFaultStopButton = 1U << 6,     //!< the operator pressed the stop button
-  kFaultTracking = 1U << 7,       //!< measured joints too far from the commanded ones
-  kFaultFeedbackRange = 1U << 8,  //!< measured joints non-finite or beyond the position limits
+  kFaultInputStale = 1U << 0,       //!< joystick sample older than input_timeout_s
+  kFaultJoystickLost = 1U << 1,     //!< joystick disconnected or reports a fault
+  kFaultFeedbackStale = 1U << 2,    //!< robot feedback older than feedback_timeout_s
+  kFaultLink = 1U << 3,             //!< robot link disconnected, faulted, or a write failed
+  kFaultRobot = 1U << 4,            //!< the robot reports an alarm or left the enabled state
+  kFaultNumeric = 1U << 5,          //!< NaN/Inf or out-of-range value inside the pipeline
+  kFaultStopButton = 1U << 6,       //!< the operator pressed the stop button
+  kFaultTracking = 1U << 7,         //!< measured joints too far from the commanded ones
+  kFaultFeedbackRange = 1U << 8,    //!< measured joints beyond the position limits
+  kFaultFeedbackInvalid = 1U << 9,  //!< measured joints or torques not finite (NaN/Inf)
+  kFaultCommandStep = 1U << 10,     //!< a command stepped further than the speed limit allows
+};
+//! Number of FaultBit causes (bits 0 .. kFaultBitCount-1).
+inline constexpr unsigned kFaultBitCount = 11;
+
+//! Short name of one cause ("robot-alarm"), for logs (no comma, no space); "?" if not a cause.
+[[nodiscard]] const char* fault_name(std::uint32_t bit) noexcept;
+//! One-line description of one cause, for operators; "unknown fault" if not a cause.
+[[nodiscard]] const char* fault_text(std::uint32_t bit) noexcept;
+//! The first cause of a mask in the order above (the lowest bit), 0 if none.
+[[nodiscard]] constexpr std::uint32_t first_fault(std::uint32_t mask) noexcept {
+  return mask & (~mask + 1U);
+}
+
+//! Bits of TickRecord::events: what the supervisor did or refused on this tick.
+enum EventBit : std::uint32_t {
+  kEventStopRequested = 1U << 0,    //!< a stop request (signal, --duration, end of input) holds
+  kEventHoldReseeded = 1U << 1,     //!< the hold was taken from the measured joints
+  kEventRearmRefused = 1U << 2,     //!< re-arm refused: the arm moves or is off its hold
+  kEventCommandWithheld = 1U << 3,  //!< no command sent: stopped in FAULT without valid feedback
 };
 
 //! Everything one tick produced. Units as named; times are monotonic ns.
@@ -69,6 +90,7 @@ struct TickRecord {
   std::int64_t latency_ns = 0;     //!< sent_time - input receive time; -1 if nothing sent
   std::int64_t compute_ns = 0;     //!< tick compute time, measured by the stage clock
   std::uint32_t missed = 0;        //!< periods skipped before this tick (overrun)
+  std::uint32_t events = 0;        //!< EventBit mask of this tick
 };
 
 }  // namespace cr10::firmware

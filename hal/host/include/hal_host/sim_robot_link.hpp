@@ -52,6 +52,9 @@ class SimRobotLink final : public RobotLink {
   void inject_alarm_at(std::int64_t t_ns) noexcept { alarm_ns_ = t_ns; }
   //! Removes all injected faults (the robot stays where it is).
   void clear_injections() noexcept;
+  //! Puts the arm at rest at q_rad [rad] at once, as a person jogging or hand-guiding it (or a
+  //! controller restarted elsewhere) would: for tests of a core that did not command it.
+  void move_arm_to(const JointArray& q_rad) noexcept { plant_.reset(q_rad); }
 
   //! The simulated arm (true state, for tests and tools).
   [[nodiscard]] const Cr10Plant& plant() const noexcept { return plant_; }

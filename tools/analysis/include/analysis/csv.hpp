@@ -37,6 +37,8 @@ class CsvTable {
   [[nodiscard]] std::size_t line(std::size_t row) const noexcept { return lines_[row]; }
   //! Line number of the header.
   [[nodiscard]] std::size_t header_line() const noexcept { return header_line_; }
+  //! What was passed over while reading (e.g. a cut last line), one message per entry.
+  [[nodiscard]] const std::vector<std::string>& warnings() const noexcept { return warnings_; }
 
  private:
   friend std::optional<CsvTable> read_csv(std::istream& in, CsvError& error);
@@ -44,14 +46,19 @@ class CsvTable {
   std::vector<std::string> cells_;  // row-major
   std::vector<std::size_t> lines_;
   std::size_t header_line_ = 0;
+  std::vector<std::string> warnings_;
 };
 
 //! Reads a whole table. @return the table, or nullopt with error set (empty input, duplicate or
-//! empty column name, wrong field count).
+//! empty column name, wrong field count). A last line that has no line end and too few or too
+//! many fields was cut by a writer that stopped (a crash, a full disk): it is left out with a
+//! warning (CsvTable::warnings()), not an error.
 [[nodiscard]] std::optional<CsvTable> read_csv(std::istream& in, CsvError& error);
 
 //! Parses a finite decimal number (whole text, no trailing characters).
 [[nodiscard]] bool parse_double(std::string_view text, double& out) noexcept;
+//! True when the text is a number that is not finite ("nan", "-nan", "inf", as printf writes).
+[[nodiscard]] bool is_nonfinite_number(std::string_view text) noexcept;
 
 //! Extracts column `name` as finite numbers. @return false with error naming the line and column
 //! if the column is missing or a field is not a finite number.

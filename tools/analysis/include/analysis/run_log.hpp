@@ -31,12 +31,17 @@ struct RunLog {
   std::vector<std::uint8_t> active;                    //!< 1 when the state column is ACTIVE
   std::array<std::vector<double>, kLogJoints> tau_nm;  //!< measured joint torques [N·m]
   std::string mode;  //!< shaping mode of the first ACTIVE row (else of the first row)
+  //! What the reader passed over: a cut last line, rows whose measured values were not finite
+  //! (the robot's feedback was invalid, a FAULT the log records as "nan").
+  std::vector<std::string> warnings;
 
   [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
 };
 
 //! Parses a run log from `in`. @return false with error (line and column) on a missing column,
-//! a non-numeric field, non-increasing t_s or fewer than 2 rows.
+//! a non-numeric field, non-increasing t_s or fewer than 2 (kept) rows. Accepts every log the
+//! controller writes: a cut last line and rows with non-finite measured columns (tcp_*, tau*)
+//! are left out with a warning in out.warnings.
 [[nodiscard]] bool parse_run_log(std::istream& in, RunLog& out, CsvError& error);
 
 //! Reads the run log at `path`. @return false with a message naming the file on failure.
