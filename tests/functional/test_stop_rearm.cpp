@@ -489,17 +489,34 @@ TEST_CASE("log write errors are reported, and the run still stops under control"
 
 TEST_CASE("the CSV log names the fault causes and the events", "[core][log]") {
   cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
+  auto split = [](const std::string& line) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string x;
+    while (std::getline(ss, x, ',')) {
+      f.push_back(x);
+    }
+    return f;
+  };
+  const std::vector<std::string> header = split(fw::csv_header());
+  auto col = [&header](const std::string& name) {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == name) {
+        return i;
+      }
+    }
+    FAIL("no column " << name);
+    return std::size_t{0};
+  };
   TickRecord r;
   r.faults = fw::kFaultRobot | fw::kFaultTracking;
   r.events = fw::kEventHoldReseeded;
-  const std::string row = fw::format_csv_row(r, config.model);
-  CHECK(row.size() > 10U);
-  CHECK(row.substr(row.size() - std::string(",2,robot-alarm+tracking").size()) ==
-        ",2,robot-alarm+tracking");
+  std::vector<std::string> row = split(fw::format_csv_row(r, config.model));
+  REQUIRE(row.size() == header.size());
+  CHECK(row[col("fault_causes")] == "robot-alarm+tracking");
+  CHECK(row[col("events")] == "2");
+  CHECK(row[col("faults")] == "144");
   r.faults = 0;
-  const std::string row0 = fw::format_csv_row(r, config.model);
-  CHECK(row0.substr(row0.size() - 5) == ",none");
-  const std::string header = fw::csv_header();
-  CHECK(header.substr(header.size() - std::string(",events,fault_causes").size()) ==
-        ",events,fault_causes");
+  row = split(fw::format_csv_row(r, config.model));
+  CHECK(row[col("fault_causes")] == "none");
 }

@@ -35,6 +35,7 @@ void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
     case control::ShapingMode::kPaper:
       return control::ShapingMode::kHumanized;
     case control::ShapingMode::kHumanized:
+      return control::ShapingMode::kPath;
     case control::ShapingMode::kPath:
       return control::ShapingMode::kDirect;
   }
@@ -68,6 +69,15 @@ constexpr FaultInfo kFaultInfo[kFaultBitCount] = {
     {kFaultCommandStep, "command-step",
      "a command stepped further than the joint speed limits allow"},
 };
+
+//! The path shaper's parameters as the core runs them: its tick, and no faster than the TCP cap.
+[[nodiscard]] control::PathParams core_path_params(const CoreConfig& c,
+                                                   const control::Cr10Model& model) noexcept {
+  control::PathParams p = c.path;
+  p.period_s = c.period_s;
+  p.speed_max_mps = std::min(p.speed_max_mps, std::min(c.speed_max_mps, model.tcp_speed_max_mps));
+  return p;
+}
 
 }  // namespace
 
@@ -120,6 +130,11 @@ const char* CoreConfig::validate() const noexcept {
   if (const char* e = shaping.validate(); e != nullptr) {
     return e;
   }
+  control::PathParams p = path;
+  p.period_s = period_s;
+  if (const char* e = p.validate(); e != nullptr) {
+    return e;
+  }
   if (const char* e = dls.validate(); e != nullptr) {
     return e;
   }
@@ -165,6 +180,7 @@ ControlCore::ControlCore(const control::Cr10Model& model, const CoreConfig& conf
       records_(records),
       stage_clock_(stage_clock),
       shaper_(config.shaping),
+      path_shaper_(core_path_params(config, model)),
       limiter_(model.limits),
       released_since_start_(!config.startup_release_required) {}
 
@@ -342,6 +358,8 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     p.mode = next_mode(p.mode);
     if (shaper_.set_params(p)) {
       config_.shaping = p;
+      shaper_.reset();
+      path_shaper_.reset();  // a new mode starts its stroke where the arm is
     }
   }
 
@@ -382,6 +400,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           state_ = CoreState::kActive;
           hold_pose_ = control::tcp_pose(model_, limiter_.q_cmd_rad());
           shaper_.reset();
+          path_shaper_.reset();
         }
       }
       break;
@@ -398,19 +417,46 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   }
   stamp(Stage::kSupervise, t_stage);
 
-  // ---- 3. Shape: operator velocity -> humanized velocity -> task velocity [m/s]. ----
+  // ---- 3. Shape: operator velocity -> shaped task velocity [m/s]. ----
+  // direct/paper/humanized reshape the speed over time (control::Shaper); path keeps the
+  // operator's path and retimes the motion along it (control::PathShaper, DESIGN.md 3b).
   control::ShapingOutput<double> shaped{0.0, 0.0, 0.0, 0.0, 0U};
+  control::PathOutput path{};
   double vx_mps = 0.0;
   double vy_mps = 0.0;
+  control::Pose pose_cmd = control::Pose::Identity();
+  control::Mat6 jac = control::Mat6::Zero();
   const bool moving = state_ == CoreState::kActive;
+  const double v_cap = std::min(config_.speed_max_mps, model_.tcp_speed_max_mps);
   if (moving) {
-    shaped = shaper_.step(static_cast<double>(joy_.vx), static_cast<double>(joy_.vy), dt_s);
-    if ((shaped.flags & control::kShapeInputRejected) != 0U) {
-      enter_fault(kFaultNumeric);
+    control::tcp_pose_and_jacobian(model_, limiter_.q_cmd_rad(), pose_cmd, jac);
+    if (config_.shaping.mode == control::ShapingMode::kPath) {
+      // The intended path is what the arm can follow: K_v*V capped at the TCP speed cap.
+      double ox = config_.k_v_mps * static_cast<double>(joy_.vx);
+      double oy = config_.k_v_mps * static_cast<double>(joy_.vy);
+      const double vo = std::hypot(ox, oy);
+      if (vo > v_cap) {
+        ox *= v_cap / vo;
+        oy *= v_cap / vo;
+      }
+      path =
+          path_shaper_.step(ox, oy, pose_cmd.translation().x(), pose_cmd.translation().y(), dt_s);
+      if ((path.flags & control::kPathInputRejected) != 0U) {
+        enter_fault(kFaultNumeric);
+      }
+      vx_mps = path.vx_mps;
+      vy_mps = path.vy_mps;
+      shaped.curvature = path.curvature_per_m * config_.k_v_mps;  // 1/m -> 1/unit (record)
+      const double vo_now = std::hypot(ox, oy);
+      shaped.gain = vo_now > 1e-9 ? std::hypot(vx_mps, vy_mps) / vo_now : 0.0;
+    } else {
+      shaped = shaper_.step(static_cast<double>(joy_.vx), static_cast<double>(joy_.vy), dt_s);
+      if ((shaped.flags & control::kShapeInputRejected) != 0U) {
+        enter_fault(kFaultNumeric);
+      }
+      vx_mps = config_.k_v_mps * shaped.vx;
+      vy_mps = config_.k_v_mps * shaped.vy;
     }
-    vx_mps = config_.k_v_mps * shaped.vx;
-    vy_mps = config_.k_v_mps * shaped.vy;
-    const double v_cap = std::min(config_.speed_max_mps, model_.tcp_speed_max_mps);
     const double v = std::hypot(vx_mps, vy_mps);
     if (v > v_cap) {  // cap the speed, keep the direction
       vx_mps *= v_cap / v;
@@ -420,12 +466,10 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   stamp(Stage::kShape, t_stage);
 
   // ---- 4. Task: planar twist with z/orientation hold, inside the workspace box. ----
-  control::Pose pose_cmd;
-  control::Mat6 jac;
   control::Vec6 twist = control::Vec6::Zero();
   std::uint32_t limit_flags = 0;
   if (state_ == CoreState::kActive) {
-    control::tcp_pose_and_jacobian(model_, limiter_.q_cmd_rad(), pose_cmd, jac);
+    // pose_cmd and jac were computed in stage 3 (ACTIVE is decided before it).
     control::Vec3 v_task(vx_mps, vy_mps, 0.0);
     limit_flags |= control::limit_to_workspace(pose_cmd.translation(), v_task, config_.workspace,
                                                config_.tcp_accel_max_mps2);
@@ -535,6 +579,15 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   record_.latency_ns = (sent_ns >= 0 && joy_ok) ? sent_ns - joy_.receive_time_ns : -1;
   record_.missed = missed;
   record_.events = events;
+  record_.lag_m = path.lag_m;
+  record_.lag_s = path.lag_s;
+  record_.ref_s_m = path.sigma_m;
+  record_.ref_x_m = path.ref_x_m;
+  record_.ref_y_m = path.ref_y_m;
+  record_.intended_x_m = path.op_x_m;
+  record_.intended_y_m = path.op_y_m;
+  record_.path_curvature_per_m = path.curvature_per_m;
+  record_.path_flags = path.flags;
   stamp(Stage::kRecord, t_stage);
   record_.compute_ns = stage_clock_ != nullptr ? t_stage - t_begin : 0;
   if (stage_clock_ != nullptr) {

@@ -46,7 +46,9 @@ const char* csv_header() noexcept {
          "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,"
          "tau1_nm,tau2_nm,tau3_nm,tau4_nm,tau5_nm,tau6_nm,"
          "tcp_x_m,tcp_y_m,tcp_z_m,tcp_cmd_x_m,tcp_cmd_y_m,tcp_cmd_z_m,"
-         "input_t_s,sent_t_s,latency_ns,compute_ns,missed,events,fault_causes";
+         "input_t_s,sent_t_s,latency_ns,compute_ns,missed,events,fault_causes,"
+         "lag_m,lag_s,ref_s_m,ref_x_m,ref_y_m,intended_x_m,intended_y_m,path_curvature_per_m,"
+         "path_flags";
 }
 
 std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model) {
@@ -114,6 +116,13 @@ std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model)
       s += fault_name(bit);
     }
   }
+  for (double v : {r.lag_m, r.lag_s, r.ref_s_m, r.ref_x_m, r.ref_y_m, r.intended_x_m,
+                   r.intended_y_m, r.path_curvature_per_m}) {
+    s += ',';
+    append(s, 'g', 9, v);
+  }
+  s += ',';
+  append_int(s, r.path_flags);
   return s;
 }
 

@@ -11,6 +11,7 @@
 #include "control/cr10_model.hpp"
 #include "control/ik.hpp"
 #include "control/limits.hpp"
+#include "control/path_shaping.hpp"
 #include "control/shaping.hpp"
 #include "firmware/tick_record.hpp"
 #include "hal/joystick.hpp"
@@ -49,6 +50,9 @@ struct CoreConfig {
   //! releases and presses it again. Off only for scripted or recorded operators.
   bool startup_release_required = true;
   control::ShapingParams<double> shaping{};
+  //! Mode `path`: the path-preserving law. Its period_s is taken from period_s above and its
+  //! speed_max_mps is capped at the TCP speed cap by the core.
+  control::PathParams path{};
   control::DlsParams dls{};
   control::PlanarTaskParams task{};
   control::WorkspaceBox workspace{};
@@ -144,6 +148,7 @@ class ControlCore {
   const platform::Clock* stage_clock_;
 
   control::Shaper<double> shaper_;
+  control::PathShaper path_shaper_;
   control::JointLimiter limiter_;
   control::DlsSolver dls_;  //!< warm-started smallest-singular-value estimate
   control::Pose hold_pose_ = control::Pose::Identity();

@@ -91,6 +91,16 @@ struct TickRecord {
   std::int64_t compute_ns = 0;     //!< tick compute time, measured by the stage clock
   std::uint32_t missed = 0;        //!< periods skipped before this tick (overrun)
   std::uint32_t events = 0;        //!< EventBit mask of this tick
+  // Mode `path` (control::PathShaper; all 0 in the other modes and outside ACTIVE).
+  double lag_m = 0.0;    //!< reference behind the operator along the path [m]
+  double lag_s = 0.0;    //!< ... in operator-motion time [s]
+  double ref_s_m = 0.0;  //!< arc position of the reference along the stroke [m]
+  double ref_x_m = 0.0;  //!< reference point [m], base frame
+  double ref_y_m = 0.0;
+  double intended_x_m = 0.0;  //!< the operator's intended point (end of the buffer) [m]
+  double intended_y_m = 0.0;
+  double path_curvature_per_m = 0.0;  //!< curvature of the buffered path at the reference [1/m]
+  std::uint32_t path_flags = 0;       //!< control::PathFlag mask
 };
 
 }  // namespace cr10::firmware
