@@ -7,6 +7,9 @@ add_library(hal_host STATIC
   src/sim_robot_link.cpp
   src/dobot_controller_sim.cpp
   src/cia402_drive_sim.cpp
+  src/target_path.cpp
+  src/tracking_joystick.cpp
+  src/sim_tcp_observer.cpp
 )
 target_include_directories(hal_host PUBLIC include)
 target_link_libraries(hal_host PUBLIC hal_api hal_codec control PRIVATE platform)

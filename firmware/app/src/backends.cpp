@@ -12,6 +12,8 @@
 #include "hal_host/replay_joystick.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
+#include "hal_host/sim_tcp_observer.hpp"
+#include "hal_host/tracking_joystick.hpp"
 #include "hal_linux/canopen_link.hpp"
 #include "hal_linux/dobot_tcp_link.hpp"
 #include "hal_linux/evdev_joystick.hpp"
@@ -119,7 +121,31 @@ const char* pattern_spec_help() noexcept {
 
 bool make_joystick(const std::string& spec, const config::TeleopConfig& config, std::uint64_t seed,
                    JoystickSource& out, std::string& error) {
+  return make_joystick(spec, config, seed, LinkSource{}, out, error);
+}
+
+bool make_joystick(const std::string& spec, const config::TeleopConfig& config, std::uint64_t seed,
+                   const LinkSource& link, JoystickSource& out, std::string& error) {
   const std::string_view s = spec;
+  if (s.starts_with("operator:")) {
+    if (link.observer == nullptr) {
+      error = "operator:SHAPE watches the simulated robot: it needs --link sim";
+      return false;
+    }
+    hal::TrackingParams p;
+    p.stick_gain_mps = config.core.k_v_mps;  // the operator knows the stick gain
+    if (!hal::parse_tracking_spec(s.substr(9), p, error)) {
+      return false;
+    }
+    auto j = std::make_unique<hal::TrackingJoystick>(p, seed, *link.observer);
+    if (!j->init(error)) {
+      return false;
+    }
+    out.session_end_s = j->end_s();
+    out.observer = link.observer;
+    out.joystick = std::move(j);
+    return true;
+  }
   if (s.starts_with("pattern:")) {
     hal::PatternParams p;
     if (!parse_pattern(s.substr(8), p, error)) {
@@ -166,7 +192,9 @@ bool make_joystick(const std::string& spec, const config::TeleopConfig& config, 
     case hal::JoystickSpecKind::kOther:
       break;
   }
-  error = "unknown joystick source (pattern:NAME, session:FILE, evdev:PATH, auto, evemu:FILE)";
+  error =
+      "unknown joystick source (pattern:NAME, operator:SHAPE, session:FILE, evdev:PATH, auto, "
+      "evemu:FILE)";
   return false;
 }
 
@@ -192,6 +220,7 @@ bool make_link(const std::string& spec, const config::TeleopConfig& config, std:
     if (!link->init(error)) {
       return false;
     }
+    out.observer = std::make_shared<hal::SimTcpObserver>(*link, config.model);
     out.link = std::move(link);
     out.lockstep = true;
     return true;
@@ -216,6 +245,7 @@ bool make_link(const std::string& spec, const config::TeleopConfig& config, std:
     }
     auto link = std::make_unique<hal::DobotTcpLink>(cfg);
     if (!link->init(error)) {
+      out.connect_failed = true;  // a run-time failure, not a bad argument
       return false;
     }
     out.link = std::move(link);
@@ -235,6 +265,7 @@ bool make_link(const std::string& spec, const config::TeleopConfig& config, std:
     }
     auto link = std::make_unique<hal::CanopenLink>(cfg);
     if (!link->init(error)) {
+      out.connect_failed = true;  // a run-time failure, not a bad argument
       return false;
     }
     out.link = std::move(link);

@@ -11,3 +11,6 @@ set_tests_properties(test_evdev_joystick:uinput PROPERTIES SKIP_REGULAR_EXPRESSI
 cr10_test(test_dobot_link SOURCES test_dobot_link.cpp LIBS hal_linux hal_host hal_codec alloc_counter)
 cr10_test(test_host_plant SOURCES test_host_plant.cpp LIBS hal_host alloc_counter)
 cr10_test(test_canopen_codec SOURCES test_canopen_codec.cpp LIBS hal_codec alloc_counter)
+# The closed-loop simulated operator (docs/operator-model.md); beta from tools/analysis.
+cr10_test(test_tracking_operator SOURCES test_tracking_operator.cpp
+          LIBS hal_host analysis alloc_counter)
