@@ -1,5 +1,7 @@
 // cr10-teleop: the controller program. Composition root: parses the command line and the
 // configuration, builds the joystick and robot-link backends, and runs the control core.
+#include <unistd.h>
+
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -10,14 +12,41 @@
 #include "app/backends.hpp"
 #include "app/preflight.hpp"
 #include "app/runner.hpp"
+#include "config/argument_checks.hpp"
 #include "config/teleop_config.hpp"
 
 namespace {
 
 std::atomic<bool> g_stop{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs a lock-free flag");
 
+// SIGINT/SIGTERM: a stop request. The run loop hands it to the core, which stops the arm under
+// control before the run ends; a repeated signal is acknowledged and changes nothing.
+// Async-signal-safe: a lock-free atomic and write(2) only.
 void on_signal(int /*signum*/) {
-  g_stop.store(true);
+  static constexpr char kFirst[] =
+      "\ncr10-teleop: stop requested: controlled stop of the arm, then exit\n";
+  static constexpr char kAgain[] =
+      "\ncr10-teleop: stop already in progress: the arm is stopping under control\n";
+  const bool again = g_stop.exchange(true);
+  const char* msg = again ? kAgain : kFirst;
+  const std::size_t n = again ? sizeof(kAgain) - 1 : sizeof(kFirst) - 1;
+  const ssize_t w = ::write(STDERR_FILENO, msg, n);
+  (void)w;
+}
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  // A closed pipe or terminal is a write error of the log (counted, reported), not a death.
+  struct sigaction ign {};
+  ign.sa_handler = SIG_IGN;
+  sigemptyset(&ign.sa_mask);
+  sigaction(SIGPIPE, &ign, nullptr);
 }
 
 }  // namespace
@@ -41,19 +70,27 @@ int main(int argc, char** argv) {
   int rt_cpu = -1;
   cli.add_option("--config", config_path, "YAML configuration (default: built-in defaults)")
       ->check(CLI::ExistingFile);
-  cli.add_option("--mode", mode, "shaping mode: direct | paper | humanized (default: config)")
-      ->check(CLI::IsMember({"direct", "paper", "humanized"}));
+  cli.add_option("--mode", mode,
+                 "shaping mode: direct | paper | humanized | path (default: config)")
+      ->check(CLI::IsMember({"direct", "paper", "humanized", "path"}));
   cli.add_option("--joystick", joystick_spec,
                  "pattern:NAME[,key=value...] | session:FILE | evdev:PATH | evdev:name=TEXT | "
                  "auto | evemu:FILE")
       ->capture_default_str();
   cli.add_option("--link", link_spec, "sim | tcp:HOST[:v3|v4] | can:IFACE")->capture_default_str();
+  // CLI11's Range lets NaN through and its unsigned conversion wraps "-1": checked as text.
+  const CLI::Validator duration_check(
+      [](const std::string& s) { return cr10::config::check_number_text(s, 0.0, 1e6); },
+      "in [0, 1e6]");
+  const CLI::Validator seed_check(cr10::config::check_uint64_text, "in [0, 2^64-1]");
   cli.add_option("--duration", duration_s,
                  "run length [s]; 0: until the input ends and the arm rests (live input: until "
                  "Ctrl-C)")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(duration_check);
   cli.add_option("--log", log_path, "CSV run log, one row per tick ('-' = stdout)");
-  cli.add_option("--seed", seed, "seed of the simulated operator and robot")->capture_default_str();
+  cli.add_option("--seed", seed, "seed of the simulated operator and robot")
+      ->check(seed_check)
+      ->capture_default_str();
   cli.add_flag("--realtime", realtime,
                "wall-clock ticks with the real-time set-up (default with --link sim: lockstep, "
                "as fast as possible, deterministic)");
@@ -61,6 +98,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 99))
       ->capture_default_str();
   cli.add_option("--rt-cpu", rt_cpu, "CPU to pin the tick to with --realtime (-1: any)")
+      ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
   cli.add_flag("--allow-no-rt", allow_no_rt,
                "run a real robot even if the real-time set-up fails (not for production)");
@@ -107,20 +145,20 @@ int main(int argc, char** argv) {
   cr10::app::LinkSource link;
   if (!cr10::app::make_link(link_spec, config, seed, link, error)) {
     std::fprintf(stderr, "cr10-teleop: --link %s: %s\n", link_spec.c_str(), error.c_str());
-    return 1;
+    // README: 1 = run-time failure (the robot did not answer), 2 = bad arguments or configuration
+    return link.connect_failed ? 1 : 2;
   }
   if (!link.lockstep && !realtime) {
     std::fprintf(stderr, "cr10-teleop: a hardware link runs in real time: --realtime implied\n");
     realtime = true;
   }
   cr10::app::JoystickSource joystick;
-  if (!cr10::app::make_joystick(joystick_spec, config, seed, joystick, error)) {
+  if (!cr10::app::make_joystick(joystick_spec, config, seed, link, joystick, error)) {
     std::fprintf(stderr, "cr10-teleop: --joystick %s: %s\n", joystick_spec.c_str(), error.c_str());
-    return 1;
+    return 2;  // a bad spec, an unreadable session or evemu file, no such device
   }
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  install_signal_handlers();
 
   cr10::app::RunOptions options;
   options.duration_s = duration_s;
@@ -132,6 +170,7 @@ int main(int argc, char** argv) {
   options.measure_compute = !deterministic;
   options.log_path = log_path;
   options.stop_flag = &g_stop;
+  options.notices = stderr;
   if (realtime && !link.lockstep && !allow_no_rt) {
     const cr10::platform::RealtimeReport rep =
         cr10::platform::enter_realtime(options.realtime_request);
@@ -147,7 +186,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cr10-teleop: live input: Ctrl-C stops the arm and ends the run\n");
   }
 
-  std::fprintf(stdout, "cr10-teleop: mode %s, joystick %s, link %s, period %.1f ms%s\n",
+  // With the run log on stdout, everything else goes to stderr.
+  std::FILE* info = log_path == "-" ? stderr : stdout;
+  std::fprintf(info, "cr10-teleop: mode %s, joystick %s, link %s, period %.1f ms%s\n",
                cr10::control::to_string(config.core.shaping.mode), joystick.joystick->name(),
                link.link->name(), config.core.period_s * 1e3,
                realtime ? ", real time" : ", lockstep");
@@ -158,6 +199,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cr10-teleop: %s\n", summary.error.c_str());
     return 1;
   }
-  cr10::app::print_summary(summary, stdout);
+  cr10::app::print_summary(summary, info);
+  if (!summary.stop_error.empty()) {
+    std::fprintf(stderr, "cr10-teleop: %s\n", summary.stop_error.c_str());
+    return 1;
+  }
+  if (!summary.log_error.empty()) {
+    std::fprintf(stderr, "cr10-teleop: run log: %s\n", summary.log_error.c_str());
+    return 1;
+  }
   return summary.final_state == cr10::firmware::CoreState::kFault ? 3 : 0;
 }

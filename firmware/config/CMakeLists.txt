@@ -1,4 +1,4 @@
-# firmware_config: YAML configuration loading (the only user of yaml-cpp). Uses control and firmware_core (for CoreConfig).
+# firmware_config: YAML configuration loading (the only user of yaml-cpp) and checks of command-line values. Uses control and firmware_core (for CoreConfig).
 add_library(firmware_config STATIC
   src/yaml_reader.cpp
   src/model_config.cpp
@@ -6,6 +6,7 @@ add_library(firmware_config STATIC
   src/gamepad_config.cpp
   src/can_config.cpp
   src/dobot_config.cpp
+  src/argument_checks.cpp
 )
 target_include_directories(firmware_config PUBLIC include)
 target_link_libraries(firmware_config PUBLIC yaml-cpp control firmware_core)

@@ -6,6 +6,11 @@ cr10_test(test_core
 cr10_test(test_stop_rearm
   SOURCES test_stop_rearm.cpp
   LIBS firmware_app firmware_core firmware_config hal_host platform)
+# The same as processes: signals, --duration, log errors, cr10-sim on loopback.
+cr10_test(test_stop_process SOURCES test_stop_process.cpp LIBS Threads::Threads)
+add_dependencies(test_stop_process cr10-teleop cr10-sim)
+target_compile_definitions(test_stop_process PRIVATE
+  CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>" CR10_SIM_BIN="$<TARGET_FILE:cr10-sim>")
 cr10_test(test_preflight
   SOURCES test_preflight.cpp
   LIBS firmware_app)

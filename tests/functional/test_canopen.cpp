@@ -257,7 +257,9 @@ TEST_CASE("a drive fault (EMCY, statusword Fault): controlled stop, FAULT, reset
   rig.drives->inject_drive_fault(1, 0x2310);
   rig.ticks(2);
   CHECK(rig.core->state() == CoreState::kFault);
-  CHECK((rig.core->faults() & cr10::firmware::kFaultLink) != 0U);
+  // The drive's own fault is the robot's, told apart from a lost bus.
+  CHECK((rig.core->faults() & cr10::firmware::kFaultRobot) != 0U);
+  CHECK((rig.core->faults() & cr10::firmware::kFaultLink) == 0U);
   CHECK((rig.link->fault() == CanLinkFault::kEmergency ||
          rig.link->fault() == CanLinkFault::kDriveFault));
   CHECK(rig.link->fault_node() == rig.bus.joints[1].node_id);

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "app/backends.hpp"
+#include "config/argument_checks.hpp"
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
 #include "jitter_stats.hpp"
@@ -327,7 +328,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(-1, 4095))
       ->capture_default_str();
   app.add_option("--duration", o.duration_s, "measurement length [s] (split over --rounds)")
-      ->check(CLI::Range(0.01, 86400.0))
+      ->check(CLI::Validator(
+          [](const std::string& s) { return cr10::config::check_number_text(s, 0.01, 86400.0); },
+          "in [0.01, 86400]"))
       ->capture_default_str();
   app.add_flag("--core", o.core,
                "tick the whole control core (scripted joystick + simulated CR10) in real time "
@@ -353,6 +356,7 @@ int main(int argc, char** argv) {
   app.add_flag("!--no-pm-qos", o.pm_qos,
                "do not hold /dev/cpu_dma_latency at 0 (passes --default-system to cyclictest)");
   app.add_option("--seed", o.seed, "seed of the scripted operator and the plant (--core)")
+      ->check(CLI::Validator(cr10::config::check_uint64_text, "in [0, 2^64-1]"))
       ->capture_default_str();
   try {
     app.parse(argc, argv);

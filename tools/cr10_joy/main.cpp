@@ -11,6 +11,7 @@
 #include <string>
 #include <thread>
 
+#include "config/argument_checks.hpp"
 #include "config/gamepad_config.hpp"
 #include "hal_codec/gamepad_decoder.hpp"
 #include "hal_codec/joystick_spec.hpp"
@@ -261,7 +262,9 @@ int main(int argc, char** argv) {
   show->add_option("--count", so.count, "Stop after N printed samples")
       ->check(CLI::Range(1L, 1L << 40));
   show->add_option("--duration", so.duration_s, "Stop after S seconds")
-      ->check(CLI::Range(0.001, 1e6));
+      ->check(CLI::Validator(
+          [](const std::string& s) { return cr10::config::check_number_text(s, 0.001, 1e6); },
+          "in [0.001, 1e6]"));
   show->add_option("--rate", so.rate_hz, "Display refresh rate [Hz]")
       ->check(CLI::Range(1.0, 1000.0))
       ->capture_default_str();

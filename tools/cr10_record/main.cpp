@@ -16,6 +16,7 @@
 
 #include "analysis/tracing_session.hpp"
 #include "app/backends.hpp"
+#include "config/argument_checks.hpp"
 #include "config/teleop_config.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
@@ -91,14 +92,18 @@ int main(int argc, char** argv) {
   cli.add_option("--output,-o", output, "session CSV to write ('-' = stdout)")->required();
   cli.add_option("--duration", duration_s,
                  "recording length [s]; 0: until Ctrl-C (or the end of a finite source)")
-      ->check(CLI::Range(0.0, 1e6))
+      ->check(CLI::Validator(
+          [](const std::string& s) { return cr10::config::check_number_text(s, 0.0, 1e6); },
+          "in [0, 1e6]"))
       ->capture_default_str();
   cli.add_option("--rate", rate_hz, "sample rate [Hz]")
       ->check(CLI::Range(1.0, 1000.0))
       ->capture_default_str();
   cli.add_option("--config", config_path, "YAML configuration (gamepad mapping)")
       ->check(CLI::ExistingFile);
-  cli.add_option("--seed", seed, "seed of a scripted (pattern:) operator")->capture_default_str();
+  cli.add_option("--seed", seed, "seed of a scripted (pattern:) operator")
+      ->check(CLI::Validator(cr10::config::check_uint64_text, "in [0, 2^64-1]"))
+      ->capture_default_str();
   cli.add_option("--from-tracing", tracing,
                  "convert a human tracing file (t_ms x y per line) into a session instead of "
                  "recording (uses --rate and --peak)")

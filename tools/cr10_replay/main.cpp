@@ -15,6 +15,7 @@
 #include "analysis/run_log.hpp"
 #include "app/backends.hpp"
 #include "app/runner.hpp"
+#include "config/argument_checks.hpp"
 #include "config/teleop_config.hpp"
 
 static_assert(cr10::analysis::kMotionThreshold_mps == cr10::app::kMotionSpeedThreshold_mps);
@@ -46,12 +47,13 @@ int main(int argc, char** argv) {
   cli.add_option("session", session, "session CSV (t_s,vx,vy,buttons) to replay");
   cli.add_option("--joystick", joystick_spec,
                  "any joystick source instead of a session file (pattern:..., evemu:FILE)");
-  cli.add_option("--mode", mode, "direct | paper | humanized (default: the configuration's)")
-      ->check(CLI::IsMember({"direct", "paper", "humanized"}));
+  cli.add_option("--mode", mode, "direct | paper | humanized | path (default: the configuration's)")
+      ->check(CLI::IsMember({"direct", "paper", "humanized", "path"}));
   cli.add_option("--reps,-n", reps, "repetitions")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   cli.add_option("--seed", seed, "seed of the first repetition (repetition r uses seed + r)")
+      ->check(CLI::Validator(cr10::config::check_uint64_text, "in [0, 2^64-1]"))
       ->capture_default_str();
   cli.add_option("--link", link_spec, "sim | tcp:HOST[:v3|v4] | can:IFACE")->capture_default_str();
   cli.add_option("--out-dir", out_dir, "directory of the run logs")->capture_default_str();
@@ -116,7 +118,7 @@ int main(int argc, char** argv) {
     }
     // The operator is the same in every repetition: only the plant's seed changes.
     cr10::app::JoystickSource joystick;
-    if (!cr10::app::make_joystick(joystick_spec, config, seed, joystick, error)) {
+    if (!cr10::app::make_joystick(joystick_spec, config, seed, link, joystick, error)) {
       std::fprintf(stderr, "cr10-replay: %s: %s\n", joystick_spec.c_str(), error.c_str());
       return 1;
     }

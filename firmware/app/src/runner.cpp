@@ -28,6 +28,8 @@ struct PathCollector {
   std::uint64_t active_ticks = 0;
   std::uint64_t limited_ticks = 0;
   std::uint32_t faults_seen = 0;
+  std::uint32_t faults_prev = 0;
+  bool refused_prev = false;
 };
 
 }  // namespace
@@ -69,10 +71,36 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   }
   PathCollector path;
   const control::Cr10Model& model = config.model;
-  logger.set_observer([&path, &model](const firmware::TickRecord& r) {
+  std::FILE* notices = options.notices;
+  logger.set_observer([&path, &model, notices](const firmware::TickRecord& r) {
+    // Operator notices: each new fault cause once, and a refused re-arm once per refusal.
+    if (notices != nullptr) {
+      const double t = static_cast<double>(r.t_ns) * 1e-9;
+      const std::uint32_t new_faults = r.faults & ~path.faults_prev;
+      for (unsigned b = 0; b < firmware::kFaultBitCount; ++b) {
+        const std::uint32_t bit = 1U << b;
+        if ((new_faults & bit) != 0U) {
+          std::fprintf(notices, "cr10-teleop: %.3f s: FAULT %s: %s\n", t, firmware::fault_name(bit),
+                       firmware::fault_text(bit));
+        }
+      }
+      const bool refused = (r.events & firmware::kEventRearmRefused) != 0U;
+      if (refused && !path.refused_prev) {
+        std::fprintf(notices,
+                     "cr10-teleop: %.3f s: re-arm refused: the arm moves or is off its hold "
+                     "(measured); release and press the deadman again once it is still\n",
+                     t);
+      }
+      path.refused_prev = refused;
+    }
+    path.faults_prev = r.faults;
     control::Vec6 q;
     for (int i = 0; i < control::kJoints; ++i) {
       q[i] = r.q_rad[static_cast<std::size_t>(i)];
+    }
+    if (!q.allFinite()) {
+      path.faults_seen |= r.faults;
+      return;  // invalid feedback (a FAULT): no path sample
     }
     const control::Vec3 p = control::tcp_pose(model, q).translation();
     path.t_s.push_back(static_cast<double>(r.t_ns) * 1e-9);

@@ -1,6 +1,8 @@
 #include "config/dobot_config.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace cr10::config {
 
@@ -8,11 +10,15 @@ void apply_servo_period_rule(hal::DobotLinkConfig& cfg, bool automatic) noexcept
   if (!automatic) {
     return;
   }
-  // Dobot V3 firmware rejects ServoJ t below 0.02 s (docs/dobot-link.md); V4 takes the tick.
+  // The smallest N whose ServoJ t = N * tick the firmware accepts: t >= 0.02 s on V3,
+  // t >= 0.004 s on V4 (docs/dobot-link.md; hal::validate checks the same bounds).
   constexpr double kV3MinServoPeriod_s = 0.02;
-  if (cfg.dialect == hal::DobotLinkConfig::kV3 && cfg.tick_period_s > 0.0) {
+  constexpr double kV4MinServoPeriod_s = 0.004;
+  const double t_min_s =
+      cfg.dialect == hal::DobotLinkConfig::kV3 ? kV3MinServoPeriod_s : kV4MinServoPeriod_s;
+  if (cfg.tick_period_s > 0.0) {
     cfg.servo_every_n_ticks =
-        static_cast<int>(std::ceil(kV3MinServoPeriod_s / cfg.tick_period_s - 1e-9));
+        std::max(1, static_cast<int>(std::ceil(t_min_s / cfg.tick_period_s - 1e-9)));
   } else {
     cfg.servo_every_n_ticks = 1;
   }
@@ -23,8 +29,10 @@ hal::DobotLinkConfig load_dobot_link_config(const YAML::Node& link_section,
   hal::DobotLinkConfig cfg;
   cfg.tick_period_s = tick_period_s;
   bool automatic = true;
+  std::optional<YamlReader> section;
   if (link_section && link_section.IsMap() && link_section["dobot"]) {
-    const YamlReader d(link_section["dobot"], "link.dobot", source);
+    section.emplace(link_section["dobot"], "link.dobot", source);
+    const YamlReader& d = *section;
     if (!d.is_map()) {
       d.fail("must be a map");
     }
@@ -55,11 +63,24 @@ hal::DobotLinkConfig load_dobot_link_config(const YAML::Node& link_section,
         d.get_double_or("reconnect_backoff_max_s", {0.001, 600.0}, cfg.reconnect_backoff_max_s);
     cfg.enable_load_kg = d.get_double_or("enable_load_kg", {-1.0, 20.0}, cfg.enable_load_kg);
     d.finish();
+    if (cfg.reconnect_backoff_max_s < cfg.reconnect_backoff_min_s) {
+      const bool max_given = d.holds("reconnect_backoff_max_s");
+      d.fail(max_given ? "is below reconnect_backoff_min_s " +
+                             format_number(cfg.reconnect_backoff_min_s) + " s"
+                       : "is above reconnect_backoff_max_s " +
+                             format_number(cfg.reconnect_backoff_max_s) + " s",
+             max_given ? "reconnect_backoff_max_s" : "reconnect_backoff_min_s");
+    }
   }
   apply_servo_period_rule(cfg, automatic);
   std::string error;
   if (!hal::validate(cfg, error)) {
-    throw ConfigError(source + ": link.dobot." + error);
+    // Messages start with the field name ("reconnect_backoff_min_s: need 0 < min <= max"):
+    // reported at the line of a key they name.
+    if (section) {
+      section->fail_validation(error);
+    }
+    throw ConfigError((source.empty() ? std::string() : source + ": ") + "link.dobot." + error);
   }
   return cfg;
 }

@@ -1,7 +1,13 @@
 #include "config/teleop_config.hpp"
 
 #include <filesystem>
+#include <initializer_list>
+#include <string_view>
+#include <system_error>
+#include <utility>
 
+#include "config/can_config.hpp"
+#include "config/dobot_config.hpp"
 #include "config/gamepad_config.hpp"
 #include "config/model_config.hpp"
 #include "control/kinematics.hpp"
@@ -13,6 +19,45 @@ namespace {
 // pointing down, elbow up, away from every singularity (checked in the tests).
 const control::Vec6 kDefaultStartQ =
     (control::Vec6() << 0.0, 0.0785, -2.0532, 0.4039, 1.5708, 0.0).finished();
+
+// Concatenation for messages. Built with append: GCC 12 gives a false -Wrestrict on chains of
+// string operator+.
+std::string cat(std::initializer_list<std::string_view> parts) {
+  std::string out;
+  for (const std::string_view part : parts) {
+    out.append(part);
+  }
+  return out;
+}
+
+// `model_file` (resolved against the configuration's directory) or the inline `model` section.
+control::Cr10Model read_model(const YamlReader& root, const std::string& base_dir) {
+  const bool from_file = root.has("model_file");
+  const bool inline_section = root.has("model");
+  if (from_file && inline_section) {
+    root.fail("give model_file or model, not both", "model");
+  }
+  if (inline_section) {
+    return load_model(root.map("model"));
+  }
+  if (!from_file) {
+    return control::default_cr10_model();
+  }
+  std::filesystem::path p = root.get_string("model_file");
+  if (p.is_relative()) {
+    p = std::filesystem::path(base_dir) / p;
+  }
+  std::error_code ec;
+  const std::filesystem::file_status status = std::filesystem::status(p, ec);
+  if (!std::filesystem::exists(status)) {
+    root.fail(cat({"'", p.string(), "': no such file"}), "model_file");
+  }
+  if (std::filesystem::is_directory(status)) {
+    root.fail(cat({"'", p.string(), "' is a directory, expected a YAML file holding 'model:'"}),
+              "model_file");
+  }
+  return load_model_file(p.string());
+}
 
 void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
   const std::string mode =
@@ -39,22 +84,14 @@ void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
   p.input_limit = s.get_double_or("input_limit", {1e-3, 100.0}, p.input_limit);
   s.finish();
   if (const char* e = p.validate(); e != nullptr) {
-    throw ConfigError(s.path() + ": " + e);
+    s.fail_validation(e);
   }
 }
 
 TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
   TeleopConfig c = default_teleop_config();
-  c.source = root.path();
-  if (root.has("model_file")) {
-    std::filesystem::path p = root.get_string("model_file");
-    if (p.is_relative()) {
-      p = std::filesystem::path(base_dir) / p;
-    }
-    c.model = load_model_file(p.string());
-  } else if (root.has("model")) {
-    c.model = load_model(root.map("model"));
-  }
+  c.source = root.source();
+  c.model = read_model(root, base_dir);
   firmware::CoreConfig& k = c.core;
   k.speed_max_mps = std::min(k.speed_max_mps, c.model.tcp_speed_max_mps);
   if (auto t = root.optional_map("tick")) {
@@ -63,6 +100,15 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     k.feedback_timeout_s =
         t->get_double_or("feedback_timeout_s", {0.001, 2.0}, k.feedback_timeout_s);
     t->finish();
+    // Constraints between keys are reported at the key the file gives (the defaults meet them).
+    for (const auto& [key, value] : {std::pair{"input_timeout_s", k.input_timeout_s},
+                                     std::pair{"feedback_timeout_s", k.feedback_timeout_s}}) {
+      if (value < k.period_s) {
+        t->fail(
+            cat({format_number(value), " s is below period_s ", format_number(k.period_s), " s"}),
+            key);
+      }
+    }
   }
   if (auto s = root.optional_map("shaping")) {
     read_shaping(*s, k.shaping);
@@ -79,21 +125,50 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     k.task.max_correction_radps =
         t->get_double_or("hold_max_correction_radps", {0.0, 3.0}, k.task.max_correction_radps);
     t->finish();
+    if (const char* e = k.task.validate(); e != nullptr) {
+      t->fail_validation(e);
+    }
   }
   if (k.speed_max_mps > c.model.tcp_speed_max_mps) {
-    throw ConfigError(root.key_path("task") + ".speed_max_mps: exceeds model.tcp_speed_max_mps");
+    root.fail(cat({format_number(k.speed_max_mps), " exceeds the model's tcp_speed_max_mps ",
+                   format_number(c.model.tcp_speed_max_mps)}),
+              "task.speed_max_mps");
   }
   if (auto t = root.optional_map("ik")) {
     k.dls.lambda_min = t->get_double_or("lambda_min", {0.0, 1.0}, k.dls.lambda_min);
     k.dls.lambda_max = t->get_double_or("lambda_max", {1e-6, 1.0}, k.dls.lambda_max);
     k.dls.sigma_threshold = t->get_double_or("sigma_threshold", {1e-6, 1.0}, k.dls.sigma_threshold);
     t->finish();
+    if (const char* e = k.dls.validate(); e != nullptr) {
+      t->fail_validation(e);
+    }
   }
   if (auto w = root.optional_map("workspace")) {
     k.workspace.min_m = w->get_vector_or<3>("min_m", {-3.0, 3.0}, k.workspace.min_m);
     k.workspace.max_m = w->get_vector_or<3>("max_m", {-3.0, 3.0}, k.workspace.max_m);
     k.workspace.margin_m = w->get_double_or("margin_m", {0.0, 0.5}, k.workspace.margin_m);
     w->finish();
+    const control::Vec3 side_m = k.workspace.max_m - k.workspace.min_m;
+    for (int i = 0; i < 3; ++i) {
+      if (!(side_m[i] > 0.0)) {
+        const std::string at = cat({"[", std::to_string(i), "]"});
+        const std::string min = format_number(k.workspace.min_m[i]);
+        const std::string max = format_number(k.workspace.max_m[i]);
+        if (w->holds(cat({"min_m", at}))) {
+          w->fail(cat({min, " is not below max_m", at, " ", max}), cat({"min_m", at}));
+        }
+        w->fail(cat({max, " is not above min_m", at, " ", min}), cat({"max_m", at}));
+      }
+    }
+    if (2.0 * k.workspace.margin_m >= side_m.minCoeff()) {
+      const std::string why = cat({"margin_m ", format_number(k.workspace.margin_m),
+                                   " is not below half the smallest side of the box (",
+                                   format_number(side_m.minCoeff()), " m)"});
+      w->fail(why, w->holds("margin_m") ? "margin_m" : (w->holds("min_m") ? "min_m" : "max_m"));
+    }
+    if (const char* e = k.workspace.validate(); e != nullptr) {
+      w->fail_validation(e);
+    }
   }
   if (auto s = root.optional_map("safety")) {
     k.tracking_error_max_rad =
@@ -110,8 +185,17 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
   for (int i = 0; i < control::kJoints; ++i) {
     if (c.start_q_rad[i] < c.model.limits.q_min_rad[i] ||
         c.start_q_rad[i] > c.model.limits.q_max_rad[i]) {
-      throw ConfigError(root.key_path("start") + ".q_rad[" + std::to_string(i) +
-                        "]: outside the joint's position limits");
+      const std::string element = cat({"start.q_rad[", std::to_string(i), "]"});
+      const std::string why =
+          cat({format_number(c.start_q_rad[i]), " is outside the model's position limits of joint",
+               std::to_string(i + 1), " [", format_number(c.model.limits.q_min_rad[i]), ", ",
+               format_number(c.model.limits.q_max_rad[i]), "]"});
+      if (root.holds(element)) {
+        root.fail(why, element);
+      }
+      // The default start pose against the limits of a model the file names.
+      root.fail(cat({"default ", element, " ", why, ": give start.q_rad"}),
+                root.holds("model") ? "model" : "model_file");
     }
   }
   if (auto s = root.optional_map("sim")) {
@@ -137,8 +221,12 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
   }
   root.finish();
   if (const char* e = k.validate(); e != nullptr) {
-    throw ConfigError(c.source + ": " + e);
+    root.fail_validation(e);
   }
+  // Every robot-link section is checked now, whichever --link the run uses: an error in
+  // link.dobot must not wait for the day the robot is connected.
+  (void)load_dobot_link_config(c.link, c.source, k.period_s);
+  (void)load_can_config_from_link(c.link, c.source, k.period_s);
   return c;
 }
 

@@ -6,6 +6,7 @@
 // Not real-time code itself except the loop body; set-up, logging and the summary allocate.
 #include <atomic>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ struct RunOptions {
   std::string log_path;         //!< CSV run log ("" = none, "-" = stdout)
   const std::atomic<bool>* stop_flag = nullptr;  //!< set (e.g. by SIGINT): controlled stop, end
   std::function<void(double t_s)> progress;      //!< called about every simulated second
+  //! Where operator notices go (each new fault cause, a refused re-arm); nullptr: nowhere.
+  //! Written by the logger's thread in real-time runs, never by the tick.
+  std::FILE* notices = nullptr;
 };
 
 struct RunSummary {

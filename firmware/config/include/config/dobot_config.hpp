@@ -9,7 +9,7 @@
 //       dashboard_port: 29999
 //       motion_port: 30003       # V3 only
 //       feedback_port: 30004
-//       servo_every_n_ticks: 0   # 0: automatic (1 on V4; enough ticks for t >= 0.02 s on V3)
+//       servo_every_n_ticks: 0   # 0: automatic (fewest ticks for t >= 4 ms on V4, 20 ms on V3)
 //       servo_gain: 500          # ServoJ gain [200, 1000]
 //       servo_lookahead: 50      # ServoJ lookahead_time / aheadtime [20, 100]
 //       connect_timeout_s: 2.0
@@ -19,6 +19,9 @@
 //       reconnect_backoff_min_s: 0.1
 //       reconnect_backoff_max_s: 2.0
 //       enable_load_kg: -1       # >= 0: EnableRobot(load)
+//
+// load_teleop_config() reads this section at load whichever link the run uses, so its errors
+// (file:line: link.dobot.KEY: reason) come before anything runs.
 //
 // Configuration time only: allocates and throws ConfigError with the key path.
 #include "config/yaml_reader.hpp"

@@ -16,7 +16,13 @@
 //   sim                  the simulated plant: servo_lag_s, servo_variation, q_noise_rad,
 //                        qd_noise_radps, tau_noise_nm
 //   joystick             gamepad: the mapping (gamepad_config.hpp); grab: exclusive access
-//   link                 robot-link backend settings, read by their own loaders (kept raw here)
+//   link                 robot-link backend settings: dobot (dobot_config.hpp), can
+//                        (can_config.hpp); validated at load whichever link the run uses, kept
+//                        raw here for the backends
+//
+// Every error names the file, the line and the key path ("cr10_teleop.yaml:11: tick.
+// input_timeout_s: 0.005 s is below period_s 0.008 s"), including a key given twice in one map
+// and a constraint between keys (reported at the key the file gives).
 //
 // Configuration time only: allocates and throws ConfigError.
 #include <optional>
@@ -46,7 +52,7 @@ struct TeleopConfig {
   SimSettings sim;
   hal::GamepadMapping gamepad{};  //!< `joystick.gamepad` (gamepad_config.hpp)
   bool joystick_grab = false;     //!< `joystick.grab`: exclusive access to the pad
-  YAML::Node link;                //!< raw `link:` section (may be null)
+  YAML::Node link;                //!< raw `link:` section, validated (may be null)
 };
 
 //! The built-in defaults (same values as config/cr10_teleop.yaml).

@@ -6,7 +6,9 @@
 // throw ConfigError with the full key path and the reason, e.g.
 //   cr10_model.yaml:41: model.limits.qd_max_radps[2]: 7.5 is out of range [0.01, 6.28]
 // Every key a getter (or has()) asks for is remembered; finish() then rejects any other key of
-// the map, so typos are errors instead of silently ignored settings.
+// the map, so typos are errors instead of silently ignored settings. A key given twice in one map
+// (at any depth) is rejected when the document is parsed: yaml-cpp keeps both entries and a
+// lookup finds the first, so the second would be silently ignored.
 //
 // Typical use by a section loader:
 //   const YamlReader root = YamlReader::from_file(path);
@@ -51,14 +53,17 @@ class YamlReader {
   //! the prefix of error messages ("" for none).
   YamlReader(YAML::Node node, std::string path, std::string source = "");
 
-  //! Parses a file. Throws ConfigError (file name, line, parser message) if it cannot be read.
+  //! Parses a file. Throws ConfigError (file name, line, reason) if it cannot be read or parsed,
+  //! or if a map holds a key twice.
   [[nodiscard]] static YamlReader from_file(const std::string& file_path);
-  //! Parses YAML text; `source` names it in error messages.
+  //! Parses YAML text (same checks as from_file); `source` names it in error messages.
   [[nodiscard]] static YamlReader from_string(const std::string& text,
                                               const std::string& source = "");
 
   //! Key path of this node from the root ("" for the root).
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
+  //! The file name given at construction ("" for none).
+  [[nodiscard]] const std::string& source() const noexcept { return source_; }
   //! The wrapped node.
   [[nodiscard]] const YAML::Node& node() const noexcept { return node_; }
   //! Key path of a child key: path() + "." + key.
@@ -66,6 +71,9 @@ class YamlReader {
 
   //! True if this map holds `key`; marks the key as known for finish().
   [[nodiscard]] bool has(std::string_view key) const;
+  //! True if the relative key path ("min_m[2]", "dobot.host") names a node below this one.
+  //! Does not mark keys as known.
+  [[nodiscard]] bool holds(std::string_view relative_path) const;
   //! True if the wrapped node is a map / a sequence / a scalar.
   [[nodiscard]] bool is_map() const noexcept;
   [[nodiscard]] bool is_sequence() const noexcept;
@@ -132,8 +140,14 @@ class YamlReader {
 
   //! Throws ConfigError naming the first key of this map that nothing asked for.
   void finish() const;
-  //! Throws ConfigError "<path>: <reason>" (or "<path>.<key>: <reason>" when key is given).
+  //! Throws ConfigError "<source>:<line>: <path>: <reason>", or "<source>:<line>: <path>.<key>:
+  //! <reason>" when `key` (a relative key path such as "q_rad[2]") is given; the line is the
+  //! key's own when this node holds it, else this node's.
   [[noreturn]] void fail(std::string_view reason, std::string_view key = {}) const;
+  //! Throws ConfigError for `message` of a validate() function (e.g. "dt_max_s: must be in
+  //! (dt_min_s, 1] s"): at the first key the message names that this document gives (the
+  //! constraint involves it), else at this node. A "<path>." prefix of the names is optional.
+  [[noreturn]] void fail_validation(std::string_view message) const;
 
  private:
   [[nodiscard]] YAML::Node lookup(std::string_view key) const;
