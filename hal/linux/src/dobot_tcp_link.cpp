@@ -347,6 +347,20 @@ struct DobotTcpLink::Impl {
     diag = text;
   }
 
+  // Latches a fault with its text (I/O thread; allocates). The cause and its text become visible
+  // together: both are written under diag_mu, and last_error() takes diag_mu, so a reader that
+  // saw the cause (set inside the critical section) cannot take the lock before the text is in.
+  // The first cause wins, and so does its text.
+  void latch(LinkFault f, const std::string& text) {
+    const std::lock_guard<std::mutex> lock(diag_mu);
+    armed.store(false, std::memory_order_release);
+    std::uint8_t none = static_cast<std::uint8_t>(LinkFault::kNone);
+    if (fault.compare_exchange_strong(none, static_cast<std::uint8_t>(f))) {
+      link_faults.fetch_add(1, std::memory_order_relaxed);
+      diag = text;
+    }
+  }
+
   // Latches a fault; the first cause wins until activate() clears it. Any thread, no allocation.
   void latch(LinkFault f) noexcept {
     armed.store(false, std::memory_order_release);
@@ -405,8 +419,7 @@ struct DobotTcpLink::Impl {
     close_fd(motion_fd);
     close_fd(fb_fd);
     connected.store(false, std::memory_order_release);
-    latch(why);
-    set_diag(text);
+    latch(why, text);
     fail_request("connection lost");
     next_connect_ns = mono_ns() + to_ns(backoff_s);
   }
@@ -481,16 +494,15 @@ struct DobotTcpLink::Impl {
     if (servo_reply) {
       servo_rejected.fetch_add(1, std::memory_order_relaxed);
       if (armed.load(std::memory_order_acquire)) {
-        latch(LinkFault::kServoRejected);
         const dobot::ErrorInfo e = dobot::reply_error(r);
-        set_diag("ServoJ rejected: " + std::to_string(r.error_id) + " (" + dobot::describe(e.kind) +
-                 "): " + std::string(text));
+        latch(LinkFault::kServoRejected, "ServoJ rejected: " + std::to_string(r.error_id) + " (" +
+                                             dobot::describe(e.kind) + "): " + std::string(text));
       }
       return;
     }
     if (r.kind == dobot::Reply::Kind::kNotTcpMode && armed.load(std::memory_order_acquire)) {
-      latch(LinkFault::kNotTcpMode);
-      set_diag("controller answered 'Control Mode Is Not Tcp' while streaming");
+      latch(LinkFault::kNotTcpMode,
+            "controller answered 'Control Mode Is Not Tcp' while streaming");
       return;
     }
     unmatched.fetch_add(1, std::memory_order_relaxed);
