@@ -1,5 +1,7 @@
 #include "hal_host/scripted_joystick.hpp"
 
+#include "hal_host/xoshiro256.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -15,49 +17,6 @@ constexpr std::size_t kArcNodes = 4096;
 constexpr std::size_t kPeakSamples = 8192;
 constexpr double kProgressStepS = 0.002;
 constexpr std::size_t kMaxProgressNodes = std::size_t{1} << 20U;
-
-// splitmix64 seeds xoshiro256**; both are small public-domain generator definitions.
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31U);
-}
-
-class Xoshiro256 {
- public:
-  explicit Xoshiro256(std::uint64_t seed) {
-    std::uint64_t sm = seed;
-    for (auto& word : s_) {
-      word = splitmix64(sm);
-    }
-  }
-  std::uint64_t next() {
-    const std::uint64_t result = rotl(s_[1] * 5U, 7) * 9U;
-    const std::uint64_t t = s_[1] << 17U;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
-  //! Uniform in [0, 1).
-  double uniform() { return static_cast<double>(next() >> 11U) * 0x1.0p-53; }
-  //! Standard normal by Box-Muller (one of the pair; the other is discarded for simplicity).
-  double gaussian() {
-    const double u1 = 1.0 - uniform();  // (0, 1]: log is finite
-    const double u2 = uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
-  }
-
- private:
-  static std::uint64_t rotl(std::uint64_t x, int k) {
-    return (x << static_cast<unsigned>(k)) | (x >> static_cast<unsigned>(64 - k));
-  }
-  std::uint64_t s_[4];
-};
 
 // Minimum-jerk position profile on [0, 1] and its derivative.
 double min_jerk(double x) {

@@ -1,8 +1,8 @@
 #pragma once
 // Xoshiro256: the host HAL's seeded random stream (splitmix64 seeding, xoshiro256** 1.0 by
-// Blackman and Vigna 2018, Box-Muller Gaussians), the same definitions ScriptedJoystick and
-// Cr10Plant use in their translation units. Header-only so every simulated device can share one
-// generator; the same seed gives the same stream on any compiler and standard library.
+// Blackman and Vigna 2018, Box-Muller Gaussians), used by ScriptedJoystick and TrackingJoystick
+// (Cr10Plant keeps its own inline copy of the same definitions). Header-only so every simulated
+// device can share one generator; the same seed gives the same stream on any compiler and standard library.
 // Real-time safety: no allocation, no exceptions, no locks. Not thread-safe (one per user).
 #include <cmath>
 #include <cstdint>
