@@ -12,7 +12,7 @@ tick:
   feedback_timeout_s: 0.05   # robot feedback older than this -> FAULT [s] (6 feedback periods)
 
 shaping:
-  mode: humanized            # direct (traditional) | paper (as published) | humanized
+  mode: humanized            # direct (traditional) | paper (as published) | humanized | path
   alpha: 0.15                # EMA factor of the acceleration, per sample (only if accel_tau_s 0)
   accel_tau_s: 0.04          # curvature estimator: critically damped low-pass, per section [s]
   deadband: 0.02             # |V| below this: zero output, state reset [units/s]
@@ -31,6 +31,16 @@ shaping:
   dt_min_s: 0.0005           # dt guard [s]
   dt_max_s: 0.05
   input_limit: 1.5           # |vx|, |vy| beyond this: rejected, FAULT
+
+path:                        # mode path: the power law along the operator's own path (DESIGN 3b)
+  lag_max_m: 0.06            # reference at most this far behind the operator along the path [m]
+  lag_max_s: 0.375           # ... and at most this much operator-motion time behind [s]
+  window_m: 0.01             # arc-length window of the path curvature [m]
+  accel_max_mps2: 3.0        # tangential acceleration of the reference [m/s^2]
+  jerk_max_mps3: 60.0        # tangential jerk of the reference [m/s^3]
+  k_pos_per_s: 10.0          # position feedback to the reference point [1/s]
+  feedback_max_mps: 0.05     # cap of that feedback [m/s]
+  tau_k_s: 2.0               # forgetting time of the law's gain K, operator-motion time [s]
 
 task:
   k_v_mps: 0.2               # TCP speed per joystick unit [m/s]: full stick = 0.2 m/s

@@ -187,6 +187,7 @@ void PathShaper::reset() noexcept {
   op_x_m_ = op_y_m_ = 0.0;
   s_op_m_ = t_op_s_ = v_op_mps_ = 0.0;
   sigma_m_ = v_mps_ = a_mps2_ = 0.0;
+  gain_k_ = 0.0;
   speed_level_mps_ = 0.0;
   k_num_ = k_num1_ = k_den_s_ = k_den1_s_ = k_prior_m_ = 0.0;
 }
@@ -513,9 +514,13 @@ PathOutput PathShaper::step(double v_op_x_mps, double v_op_y_mps, double p_cmd_x
   // K: the operator's own law constant over its recent path, with the prior (ref_prior_m of path
   // at curvature_ref, at the operator's speed level) in both sums. For an operator who already
   // follows the law it is that operator's K (idempotent); for a steady one, s_bar*<C^(1/3)>.
+  // The prior's time is taken at the operator's current speed, not at s_bar: s_bar starts from
+  // the first tick of a stroke (a stick still ramping up), and a prior timed at that speed held
+  // K at a fraction of its value for seconds, the reference pinned at the lag bound meanwhile.
   const double level = std::max(speed_level_mps_, p.deadband_mps);
-  const double k_den = k_den_s_ + k_prior_m_ / level;
-  double k_nom = k_den > 0.0 ? (k_num_ + k_prior_m_ * c13_ref_) / k_den : level * c13_ref_;
+  const double prior_speed = moving ? std::max(op_speed, p.deadband_mps) : level;
+  const double k_den = k_den_s_ + k_prior_m_ / prior_speed;
+  double k_nom = k_den > 0.0 ? (k_num_ + k_prior_m_ * c13_ref_) / k_den : prior_speed * c13_ref_;
   k_nom = std::clamp(k_nom, 0.0, p.speed_max_mps * c13_hi_);
   // Unknown curvature (the first samples of a stroke): the curvature at which the law gives the
   // operator's speed level.
@@ -716,6 +721,7 @@ PathOutput PathShaper::step(double v_op_x_mps, double v_op_y_mps, double p_cmd_x
   out.speed_mps = v_new;
   out.accel_mps2 = a_new;
   out.gain_k = k;
+  gain_k_ = k;
 
   if (finished) {
     idle_ = true;

@@ -24,6 +24,7 @@
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "platform/clock.hpp"
+#include "platform/realtime.hpp"
 
 #ifndef EIGEN_RUNTIME_NO_MALLOC
 #error \
@@ -119,7 +120,17 @@ TEST_CASE("Eigen's runtime no-malloc check is armed in this build", "[core][allo
 TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][alloc]") {
   const std::uint64_t n = tick_count();
   REQUIRE(n > 0U);
+  // The memory set-up of the deployed controller (platform::enter_realtime, as cr10-teleop
+  // --realtime does): locked and pre-faulted, so that the kernel's reclaim or migration of pages
+  // (seen as minor faults under a loaded machine) is not counted against the tick. The scheduling
+  // policy is left alone.
+  cr10::platform::RealtimeRequest rt;
+  rt.priority = 0;
+  const cr10::platform::RealtimeReport rt_report = cr10::platform::enter_realtime(rt);
   cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
+  // Start in `path` (the buffered path shaper); the tour's mode button then cycles through every
+  // mode, one per 12 s cycle, so each runs for about a quarter of the ticks.
+  config.core.shaping.mode = cr10::control::ShapingMode::kPath;
   cr10::hal::PatternParams p;
   p.pattern = cr10::hal::Pattern::kFigureEight;
   p.duration_s = 80000.0;
@@ -146,6 +157,7 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
 
   std::array<std::uint64_t, 4> state_ticks{};
   std::uint64_t rearms = 0;
+  std::uint64_t path_active_ticks = 0;  // ACTIVE in mode path with a stroke buffered (lag > 0)
   CoreState prev = core.state();
   const unsigned long long eigen_before = cr10::test::eigen_forbidden_allocations();
   const long faults_before = minor_faults();
@@ -158,6 +170,13 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
       core.tick(now);
       while (ring->try_pop(r)) {
       }
+      const TickRecord& last = core.last_record();
+      path_active_ticks +=
+          (last.state == CoreState::kActive &&
+           last.mode == static_cast<std::uint8_t>(cr10::control::ShapingMode::kPath) &&
+           last.lag_m > 0.0)
+              ? 1U
+              : 0U;
       const CoreState s = core.state();
       ++state_ticks[static_cast<std::size_t>(s)];
       rearms += (prev == CoreState::kFault && s == CoreState::kIdle) ? 1U : 0U;
@@ -175,14 +194,19 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
                                << (faults_after - faults_before) << " minor page faults; ticks "
                                << "IDLE " << state_ticks[0] << ", ACTIVE " << state_ticks[1]
                                << ", STOPPING " << state_ticks[2] << ", FAULT " << state_ticks[3]
-                               << ", re-arms " << rearms);
+                               << ", re-arms " << rearms << "; path mode moving "
+                               << path_active_ticks);
   CHECK(allocations == 0U);
   CHECK(eigen_forbidden == 0U);
   CHECK(core.stats().ticks == n + 1);
   CHECK(core.stats().record_drops == 0U);
 #if !defined(__SANITIZE_ADDRESS__)
   // Nothing is touched for the first time after init either (the sanitizers' shadow memory is).
-  CHECK(faults_after - faults_before == 0);
+  if (rt_report.memory_locked) {
+    CHECK(faults_after - faults_before == 0);
+  } else {
+    WARN("SKIPPED the page-fault check: mlockall was refused (" << rt_report.messages << ")");
+  }
 #endif
   // The tour really went through every state and its transitions.
   if (n >= 12'000 / 8 * 2) {
@@ -192,5 +216,9 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
     CHECK(state_ticks[static_cast<std::size_t>(CoreState::kFault)] > 0U);
     CHECK(rearms > 0U);
     CHECK(core.stats().faults_entered >= rearms);
+    CHECK(path_active_ticks > 0U);
+  }
+  if (n >= 12'000 / 8 * 8) {
+    CHECK(path_active_ticks > n / 16);
   }
 }

@@ -68,21 +68,20 @@ enum PathFlag : std::uint32_t {
 
 //! Parameters of the path shaper. Defaults are the product defaults; validate() checks ranges.
 //!
-//! Lag defaults: 50 mm and 0.3 s. 50 mm is the DESIGN 3b prototype allowance (0.3 s at the study's
-//! 0.16 m/s); 0.3 s keeps a slow operator's lag short (at 0.05 m/s the metre bound alone would
-//! allow 1 s). The constant-speed ellipse needs about 35 mm of lag swing for the law; the stopping
-//! reserve takes about 10 mm at 0.16 m/s, so 50 mm is the smallest round bound that holds the
-//! ellipse's beta within 0.02 of -1/3 (measured, tests/unit/control/test_path_shaping.cpp).
+//! Lag defaults: 60 mm and 0.375 s (60 mm at the study's 0.16 m/s), chosen from the closed-loop
+//! table in docs/evaluation.md ("Mode path: lag against beta"): the smallest bound that puts the
+//! ellipse within 0.01 of -1/3; the figure-eight gains little beyond it, and the stop after a
+//! centred stick (at most the lag plus braking) stays short.
 struct PathParams {
   //! Speed plan along the path. kBareLaw: measured closer to -1/3 than kHorizon at 50 mm/0.3 s
   //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
   PathPlan plan = PathPlan::kBareLaw;
   //! Reference never more than this arc length behind the operator point [m], (0, 0.2].
-  double lag_max_m = 0.05;
+  double lag_max_m = 0.06;
   //! ... nor more than this operator-motion time behind [s], (0, 2]: the reference is at most
   //! where the operator was lag_max_s of stick motion ago. A centred stick stops that clock, so
   //! finishing the buffer after a stop is bounded by lag_max_m and the braking, not by this.
-  double lag_max_s = 0.3;
+  double lag_max_s = 0.375;
   //! Arc-length window of the curvature estimate [m], [4 * sample spacing, 0.05]: the turning angle
   //! between the chords over window/2 behind and ahead of a sample, divided by window/2 (exact on
   //! a circle). Smaller than the tightest study radius (7 mm, sine peaks) times 1.5.
@@ -195,6 +194,12 @@ class PathShaper {
   //! Current parameters.
   [[nodiscard]] const PathParams& params() const noexcept { return params_; }
 
+  //! Read-only state for range checks (docs/numerics.md): reference speed along the path
+  //! [m/s], its tangential acceleration [m/s^2], and K of the last moving tick [m^(2/3)/s].
+  [[nodiscard]] double reference_speed_mps() const noexcept { return v_mps_; }
+  [[nodiscard]] double reference_accel_mps2() const noexcept { return a_mps2_; }
+  [[nodiscard]] double gain_k() const noexcept { return gain_k_; }
+
  private:
   struct Sample {
     double x_m;  //!< position [m], |.| <= position_limit_m + lag
@@ -243,6 +248,7 @@ class PathShaper {
   double sigma_m_ = 0.0;          //!< reference arc [m], [s_op - lag_max_m, s_op]
   double v_mps_ = 0.0;            //!< reference speed [m/s], [0, speed_max]
   double a_mps2_ = 0.0;           //!< reference accel [m/s^2], [-accel_max, accel_max]
+  double gain_k_ = 0.0;           //!< K of the last moving tick [m^(2/3)/s] (diagnostic)
   double speed_level_mps_ = 0.0;  //!< s_bar [m/s], [0, input_limit*sqrt 2]
   double k_num_ = 0.0;      //!< forgotten sum of C^(1/3)*ds [m^(2/3)], [0, c13_hi*speed*tau_k]
   double k_den_s_ = 0.0;    //!< forgotten sum of operator dt [s], [0, tau_k_s + 2*dt_max]

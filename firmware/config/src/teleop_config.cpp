@@ -61,7 +61,7 @@ control::Cr10Model read_model(const YamlReader& root, const std::string& base_di
 
 void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
   const std::string mode =
-      s.get_choice_or("mode", {"direct", "paper", "humanized"}, control::to_string(p.mode));
+      s.get_choice_or("mode", {"direct", "paper", "humanized", "path"}, control::to_string(p.mode));
   (void)control::parse_shaping_mode(mode, p.mode);
   p.alpha = s.get_double_or("alpha", {1e-4, 1.0}, p.alpha);
   p.accel_tau_s = s.get_double_or("accel_tau_s", {0.0, 0.5}, p.accel_tau_s);
@@ -88,6 +88,38 @@ void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
   }
 }
 
+// Mode `path` (control::PathParams; ranges as PathParams::validate() states them).
+void read_path(const YamlReader& s, control::PathParams& p) {
+  const std::string plan = s.get_choice_or("plan", {"bare", "horizon"}, control::to_string(p.plan));
+  p.plan = plan == "horizon" ? control::PathPlan::kHorizon : control::PathPlan::kBareLaw;
+  p.lag_max_m = s.get_double_or("lag_max_m", {1e-4, 0.2}, p.lag_max_m);
+  p.lag_max_s = s.get_double_or("lag_max_s", {1e-3, 2.0}, p.lag_max_s);
+  p.window_m = s.get_double_or("window_m", {0.002, 0.05}, p.window_m);
+  p.speed_max_mps = s.get_double_or("speed_max_mps", {1e-3, 2.0}, p.speed_max_mps);
+  p.accel_max_mps2 = s.get_double_or("accel_max_mps2", {1e-3, 50.0}, p.accel_max_mps2);
+  p.jerk_max_mps3 = s.get_double_or("jerk_max_mps3", {1e-3, 5000.0}, p.jerk_max_mps3);
+  p.accel_normal_max_mps2 =
+      s.get_double_or("accel_normal_max_mps2", {1e-3, 100.0}, p.accel_normal_max_mps2);
+  p.brake_fraction = s.get_double_or("brake_fraction", {0.2, 0.9}, p.brake_fraction);
+  p.tau_v_s = s.get_double_or("tau_v_s", {0.004, 0.2}, p.tau_v_s);
+  p.k_pos_per_s = s.get_double_or("k_pos_per_s", {0.0, 50.0}, p.k_pos_per_s);
+  p.feedback_max_mps = s.get_double_or("feedback_max_mps", {1e-4, 1.0}, p.feedback_max_mps);
+  p.tau_k_s = s.get_double_or("tau_k_s", {0.1, 20.0}, p.tau_k_s);
+  p.curvature_ref_per_m =
+      s.get_double_or("curvature_ref_per_m", {1e-6, 1e6}, p.curvature_ref_per_m);
+  p.ref_prior_m = s.get_double_or("ref_prior_m", {1e-4, 10.0}, p.ref_prior_m);
+  p.curvature_min_per_m =
+      s.get_double_or("curvature_min_per_m", {1e-6, 1e6}, p.curvature_min_per_m);
+  p.curvature_max_per_m =
+      s.get_double_or("curvature_max_per_m", {1e-6, 1e6}, p.curvature_max_per_m);
+  p.deadband_mps = s.get_double_or("deadband_mps", {1e-6, 0.1}, p.deadband_mps);
+  p.input_limit_mps = s.get_double_or("input_limit_mps", {1e-3, 2.0}, p.input_limit_mps);
+  p.position_limit_m = s.get_double_or("position_limit_m", {1e-3, 100.0}, p.position_limit_m);
+  p.dt_min_s = s.get_double_or("dt_min_s", {1e-6, 0.1}, p.dt_min_s);
+  p.dt_max_s = s.get_double_or("dt_max_s", {1e-6, 0.1}, p.dt_max_s);
+  s.finish();
+}
+
 TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
   TeleopConfig c = default_teleop_config();
   c.source = root.source();
@@ -112,6 +144,14 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
   }
   if (auto s = root.optional_map("shaping")) {
     read_shaping(*s, k.shaping);
+  }
+  if (auto s = root.optional_map("path")) {
+    read_path(*s, k.path);
+    control::PathParams checked = k.path;
+    checked.period_s = k.period_s;  // the core runs the shaper at the tick
+    if (const char* e = checked.validate(); e != nullptr) {
+      s->fail_validation(e);
+    }
   }
   if (auto t = root.optional_map("task")) {
     k.k_v_mps = t->get_double_or("k_v_mps", {1e-6, 2.0}, k.k_v_mps);

@@ -272,3 +272,24 @@ TEST_CASE("command-line numbers are checked as text", "[config][cli]") {
   CHECK(check_number_text("-1", 0.0, 1e6) == "-1 is out of range [0, 1e+06]");
   CHECK(check_number_text("5s", 0.0, 1e6) == "'5s' is not a number");
 }
+
+TEST_CASE("the path section sets mode path's parameters and is checked at its lines",
+          "[config][path]") {
+  const cr10::config::TeleopConfig c = cr10::config::load_teleop_config_text(
+      "shaping:\n  mode: path\npath:\n  lag_max_m: 0.08\n  lag_max_s: 0.5\n  plan: horizon\n",
+      "t.yaml", kConfigDir);
+  CHECK(c.core.shaping.mode == cr10::control::ShapingMode::kPath);
+  CHECK(c.core.path.lag_max_m == 0.08);
+  CHECK(c.core.path.lag_max_s == 0.5);
+  CHECK(c.core.path.plan == cr10::control::PathPlan::kHorizon);
+  // The shipped file carries the defaults of the code.
+  const cr10::config::TeleopConfig shipped =
+      cr10::config::load_teleop_config(kConfigDir + "/cr10_teleop.yaml");
+  const cr10::control::PathParams defaults{};
+  CHECK(shipped.core.path.lag_max_m == defaults.lag_max_m);
+  CHECK(shipped.core.path.lag_max_s == defaults.lag_max_s);
+  CHECK(shipped.core.path.tau_k_s == defaults.tau_k_s);
+  const std::string e = error_of("path:\n  lag_max_m: 0.5\n");
+  CHECK(e.find("t.yaml:2: path.lag_max_m") != std::string::npos);
+  CHECK(error_of("path:\n  lag_typo: 1\n").find("t.yaml:2") != std::string::npos);
+}
