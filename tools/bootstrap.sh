@@ -10,7 +10,7 @@
 set -euo pipefail
 
 packages=(build-essential cmake pkg-config libeigen3-dev libevdev-dev catch2 libyaml-cpp-dev
-          libcli11-dev python3 python3-matplotlib python3-numpy)
+          libcli11-dev libfixmath-dev python3 python3-matplotlib python3-numpy)
 arm64=0
 for arg in "$@"; do
   case "$arg" in
@@ -18,11 +18,13 @@ for arg in "$@"; do
     # native ones serve the cross build. libevdev-dev is Multi-Arch: same and installs as
     # :arm64 beside the native one. libyaml-cpp-dev is not co-installable across architectures
     # (no Multi-Arch field), so its arm64 package is unpacked into a private overlay instead (see
-    # below) and only the runtime library libyaml-cpp0.7:arm64 is installed. The arm64 C and C++
-    # run-time libraries are what qemu-aarch64 runs the tests against.
+    # below) and only the runtime library libyaml-cpp0.7:arm64 is installed. libfixmath-dev (a
+    # static library and headers, no pkg-config or CMake file) is Multi-Arch: same, so its :arm64
+    # package installs beside the native one. The arm64 C and C++ run-time libraries are what
+    # qemu-aarch64 runs the tests against.
     --arm64) arm64=1
              packages+=(g++-aarch64-linux-gnu qemu-user libevdev-dev:arm64 libyaml-cpp0.7:arm64
-                        libc6:arm64 libstdc++6:arm64) ;;
+                        libfixmath-dev:arm64 libc6:arm64 libstdc++6:arm64) ;;
     --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
     --package) packages+=(dpkg-dev file fakeroot systemd debootstrap) ;;
     --jitter) packages+=(rt-tests) ;;

@@ -162,6 +162,17 @@ T Shaper<T>::curvature_ref() const noexcept {
 }
 
 template <typename T>
+ShaperState<T> Shaper<T>::state() const noexcept {
+  const bool lowpass = params_.accel_tau_s > T(0);
+  const T ex = lowpass ? f2_x_ : prev_vx_;
+  const T ey = lowpass ? f2_y_ : prev_vy_;
+  const T cross = std::abs(ex * acc_y_ - ey * acc_x_);
+  const T heading_rate = cross / std::max(ex * ex + ey * ey, params_.deadband * params_.deadband);
+  return ShaperState<T>{f1_x_,        f1_y_,        f2_x_, f2_y_,      acc_x_,         acc_y_,
+                        heading_rate, speed_level_, gain_, gain_rate_, curvature_ref()};
+}
+
+template <typename T>
 ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
   const ShapingParams<T>& p = params_;
   ShapingOutput<T> out{T(0), T(0), T(0), T(0), 0u};
@@ -298,11 +309,13 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
       break;
     }
   }
+#ifndef CR10_TEST_NO_GAIN_CLAMP  // only test_ranges_no_gain_clamp removes it (must trip the check)
   if (!(gain_target >= p.gain_min) || !(gain_target <= p.gain_max)) {
     gain_target =
         std::clamp(finite(gain_target) ? gain_target : p.gain_min, p.gain_min, p.gain_max);
     out.flags |= kShapeGainClamped;
   }
+#endif
 
   // SAFETY: the gain moves at most gain_rate_max*dt per sample, so a noisy curvature estimate
   // cannot step the output; with gain_accel_max its rate changes by at most gain_accel_max*dt.
@@ -326,7 +339,11 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
     out.flags |= kShapeGainRateLimited;
   }
   const T gain_prev = gain_;
+#ifndef CR10_TEST_NO_GAIN_CLAMP
   gain_ = std::clamp(gain_ + rate * dt, p.gain_min, p.gain_max);
+#else
+  gain_ = gain_ + rate * dt;
+#endif
   gain_rate_ = (gain_ - gain_prev) / dt;
 
   T g = gain_;
@@ -343,6 +360,8 @@ ShapingOutput<T> Shaper<T>::step(T vx, T vy, T dt_s) noexcept {
 
 template struct ShapingParams<double>;
 template struct ShapingParams<float>;
+template struct ShaperState<double>;
+template struct ShaperState<float>;
 template class Shaper<double>;
 template class Shaper<float>;
 

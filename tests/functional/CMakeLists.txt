@@ -81,3 +81,27 @@ target_compile_definitions(test_study_tools PRIVATE
 cr10_test(test_tracking_operator_loop
   SOURCES test_tracking_operator_loop.cpp
   LIBS firmware_app firmware_core firmware_config hal_host analysis platform)
+# The range property test (docs/numerics.md): every signal of control/signal_ranges.hpp on every
+# tick of 1e6 adversarial ticks (fewer under sanitizers and Debug, as test_noalloc), and the check
+# that the doc shows the code's tables. test_ranges_no_gain_clamp links a second copy of
+# control/src/shaping.cpp compiled without the gain clamp (objects first on the link line, so the
+# library's copy is never pulled in) and expects the same check to trip.
+set(CR10_RANGES_TICKS_DEFAULT 1000000)
+if(CR10_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
+  set(CR10_RANGES_TICKS_DEFAULT 20000)
+endif()
+set(CR10_RANGES_TICKS ${CR10_RANGES_TICKS_DEFAULT} CACHE STRING
+    "Ticks of the range property test (test_ranges); env CR10_RANGES_TICKS overrides")
+cr10_test(test_ranges
+  SOURCES test_ranges.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host platform alloc_counter)
+target_compile_definitions(test_ranges PRIVATE CR10_RANGES_TICKS=${CR10_RANGES_TICKS})
+add_library(shaping_no_gain_clamp OBJECT ${PROJECT_SOURCE_DIR}/control/src/shaping.cpp)
+target_link_libraries(shaping_no_gain_clamp PRIVATE control)
+target_compile_definitions(shaping_no_gain_clamp PRIVATE CR10_TEST_NO_GAIN_CLAMP)
+cr10_set_warnings(shaping_no_gain_clamp)
+cr10_test(test_ranges_no_gain_clamp
+  SOURCES test_ranges.cpp $<TARGET_OBJECTS:shaping_no_gain_clamp>
+  LIBS firmware_app firmware_core firmware_config hal_host platform alloc_counter)
+target_compile_definitions(test_ranges_no_gain_clamp PRIVATE CR10_TEST_NO_GAIN_CLAMP
+                           CR10_RANGES_TICKS=${CR10_RANGES_TICKS})

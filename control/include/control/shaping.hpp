@@ -8,6 +8,7 @@
 // Real-time safety: Shaper::step() and everything it calls are allocation-free, exception-free,
 // lock-free, read no clock (dt is an argument) and reject NaN/Inf. Implemented for float and double
 // (explicit instantiations in shaping.cpp).
+#include <array>
 #include <cstdint>
 #include <string_view>
 
@@ -17,6 +18,11 @@ namespace cr10::control {
 //! kHumanized: the law on the executed path (beta = -1/3), the default; kPath: the law along the
 //! buffered intended path with bounded lag (control/path_shaping.hpp; Shaper passes V unchanged).
 enum class ShapingMode : std::uint8_t { kDirect, kPaper, kHumanized, kPath };
+
+//! Every ShapingMode, in declaration order (kDirect first: the reference of comparisons). The one
+//! list that tools iterate (cr10-study, the study tables); extend it with the enum.
+inline constexpr std::array<ShapingMode, 4> kShapingModes = {
+    ShapingMode::kDirect, ShapingMode::kPaper, ShapingMode::kHumanized, ShapingMode::kPath};
 
 //! Name of a mode: "direct", "paper", "humanized", "path". Never null.
 [[nodiscard]] const char* to_string(ShapingMode mode) noexcept;
@@ -115,6 +121,20 @@ struct ShapingOutput {
   std::uint32_t flags;  //!< ShapingFlag bits
 };
 
+//! Internal state of a Shaper after its last step, for range checks and diagnostics
+//! (docs/numerics.md). Units as in Shaper; all zero (gain 1) after a reset.
+template <typename T>
+struct ShaperState {
+  T f1_x, f1_y;     //!< first low-pass section [units/s]
+  T f2_x, f2_y;     //!< second section, V_f [units/s]
+  T acc_x, acc_y;   //!< acceleration estimate a_hat [units/s^2]
+  T heading_rate;   //!< |V_f x a_hat|/max(|V_f|^2, deadband^2) of the state [rad/s]
+  T speed_level;    //!< s_bar [units/s]
+  T gain;           //!< rate-limited gain state [-]
+  T gain_rate;      //!< dg/dt of the last sample [1/s]
+  T curvature_ref;  //!< C_ref in use [1/unit]
+};
+
 //! Stateful shaper, one per operator input stream.
 //!
 //! Per step, with accel_tau_s > 0: V_f = L(V) with L two first-order sections of time constant
@@ -156,6 +176,9 @@ class Shaper {
 
   //! C_ref used on the last sample [1/unit]: curvature_ref, or the adaptive estimate.
   [[nodiscard]] T curvature_ref() const noexcept;
+
+  //! Read-only view of the internal state (range checks, docs/numerics.md). Real-time safe.
+  [[nodiscard]] ShaperState<T> state() const noexcept;
 
  private:
   void cache_params() noexcept;

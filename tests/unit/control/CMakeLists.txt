@@ -5,3 +5,4 @@ cr10_test(test_kinematics SOURCES test_kinematics.cpp LIBS control alloc_counter
 cr10_test(test_dynamics SOURCES test_dynamics.cpp LIBS control alloc_counter)
 cr10_test(test_ik SOURCES test_ik.cpp LIBS control alloc_counter)
 cr10_test(test_limits SOURCES test_limits.cpp LIBS control)
+cr10_test(test_shaping_q16 SOURCES test_shaping_q16.cpp LIBS control_q16 control alloc_counter)

@@ -132,6 +132,10 @@ class ControlCore {
   [[nodiscard]] const control::Vec6& q_cmd_rad() const noexcept { return limiter_.q_cmd_rad(); }
   //! True once the core has taken its initial position from feedback.
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  //! Read-only views of the stages' state, for the range property test (docs/numerics.md).
+  [[nodiscard]] const control::Shaper<double>& shaper() const noexcept { return shaper_; }
+  [[nodiscard]] const control::PathShaper& path_shaper() const noexcept { return path_shaper_; }
+  [[nodiscard]] const control::JointLimiter& limiter() const noexcept { return limiter_; }
 
  private:
   void enter_fault(std::uint32_t cause) noexcept;
