@@ -4,6 +4,7 @@ add_library(analysis STATIC
   analysis/src/csv.cpp
   analysis/src/metrics.cpp
   analysis/src/motion_set.cpp
+  analysis/src/operator_metrics.cpp
   analysis/src/reference_inputs.cpp
   analysis/src/report.cpp
   analysis/src/run_log.cpp
@@ -11,7 +12,7 @@ add_library(analysis STATIC
   analysis/src/tracing_session.cpp
 )
 target_include_directories(analysis PUBLIC analysis/include)
-target_link_libraries(analysis PUBLIC Eigen3::Eigen)
+target_link_libraries(analysis PUBLIC control Eigen3::Eigen)  # control: the shaping mode list
 cr10_set_warnings(analysis)
 
 # cr10_tool(<name> SOURCES ... LIBS ...): a command-line tool landing in build/bin/<name>.
@@ -40,5 +41,5 @@ cr10_tool(cr10-jitter SOURCES cr10_jitter/main.cpp
 cr10_tool(cr10-record SOURCES cr10_record/main.cpp LIBS firmware_app firmware_config platform analysis CLI11::CLI11)
 cr10_tool(cr10-replay SOURCES cr10_replay/main.cpp LIBS firmware_app firmware_config analysis CLI11::CLI11)
 cr10_tool(cr10-analyze SOURCES cr10_analyze/main.cpp LIBS analysis CLI11::CLI11)
-cr10_tool(cr10-study SOURCES cr10_study/main.cpp LIBS firmware_app firmware_config analysis Threads::Threads CLI11::CLI11)
+cr10_tool(cr10-study SOURCES cr10_study/main.cpp LIBS firmware_app firmware_config hal_host analysis Threads::Threads CLI11::CLI11)
 target_compile_definitions(cr10-study PRIVATE CR10_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -200,11 +200,13 @@ TEST_CASE("the experiment tools reject bad arguments with exit code 2", "[tools]
   CHECK(help.out.find("--quick") != std::string::npos);
 }
 
-TEST_CASE("cr10-study --quick writes the paper's tables (and figures) within seconds",
-          "[tools][study]") {
+TEST_CASE(
+    "cr10-study --operator scripted --quick writes the paper's tables (and figures) within "
+    "seconds",
+    "[tools][study]") {
   const fs::path dir = temp_dir() / "study";
   const auto t0 = std::chrono::steady_clock::now();
-  const Run r = run(CR10_STUDY_BIN, "--quick --out-dir " + q(dir));
+  const Run r = run(CR10_STUDY_BIN, "--operator scripted --quick --out-dir " + q(dir));
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   REQUIRE(r.exit_code == 0);
@@ -215,12 +217,12 @@ TEST_CASE("cr10-study --quick writes the paper's tables (and figures) within sec
   CHECK(md.find("| Ellipse 1 |") != std::string::npos);
   CHECK(md.find("| Sinusoidal 1 |") != std::string::npos);
   CHECK(r.out == md);
-  CHECK(r.err.find("[  9/9") != std::string::npos);  // progress lines
+  CHECK(r.err.find("[ 12/12") != std::string::npos);  // progress lines
   std::ifstream csv_in(dir / "study.csv");
   cr10::analysis::CsvError e;
   const auto table = cr10::analysis::read_csv(csv_in, e);
   REQUIRE(table);
-  CHECK(table->rows() == 9);  // 3 patterns x 3 modes
+  CHECK(table->rows() == 12);  // 3 patterns x 4 modes (direct, paper, humanized, path)
   CHECK(fs::exists(dir / "runs.csv"));
   CHECK(fs::exists(dir / "logs" / "infinity-1-humanized-rep0.csv"));
   const bool matplotlib = std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0;
@@ -230,4 +232,79 @@ TEST_CASE("cr10-study --quick writes the paper's tables (and figures) within sec
   } else {
     WARN("python3-matplotlib missing: figures not checked");
   }
+}
+
+TEST_CASE("a reduced tracking-operator study writes every table with finite operator metrics",
+          "[tools][study][operator]") {
+  const fs::path dir = temp_dir() / "study_tracking";
+  const Run r = run(CR10_STUDY_BIN,
+                    "--patterns ellipse-1 --personas power:-0.33 --reps 1 "
+                    "--no-plots --out-dir " +
+                        q(dir));
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const std::string md = slurp(dir / "study.md");
+  CHECK(r.out == md);
+  for (const char* heading : {"### Table T1", "### Table T2", "### Table T3", "### Table T4",
+                              "### Noise-only controls", "### Tally"}) {
+    CHECK(md.find(heading) != std::string::npos);
+  }
+  CHECK(md.find("| Ellipse 1 | power:-0.33 |") != std::string::npos);
+  CHECK(r.err.find("[  8/8") != std::string::npos);  // 4 modes + 4 noise-only controls
+
+  std::ifstream runs_in(dir / "runs.csv");
+  cr10::analysis::CsvError e;
+  const auto runs = cr10::analysis::read_csv(runs_in, e);
+  REQUIRE(runs);
+  REQUIRE(runs->rows() == 8);
+  const auto column = [&](const char* name) {
+    const auto c = runs->column(name);
+    INFO(name);
+    REQUIRE(c);
+    return *c;
+  };
+  const std::size_t c_persona = column("persona");
+  const std::size_t c_mode = column("mode");
+  int tracked = 0;
+  int noise = 0;
+  for (std::size_t i = 0; i < runs->rows(); ++i) {
+    const bool is_noise = runs->cell(i, c_persona) == "noise";
+    noise += is_noise ? 1 : 0;
+    tracked += is_noise ? 0 : 1;
+    std::vector<const char*> finite = {
+        "beta",  "completion_time_s",       "effort_rate_rms_per_s", "effort_reversals",
+        "lag_s", "rms_signed_sum_dtau_nmps"};
+    if (!is_noise) {
+      finite.insert(finite.end(),
+                    {"target_error_mean_m", "target_error_max_m", "target_progress", "stick_beta"});
+    }
+    for (const char* name : finite) {
+      double v = 0.0;
+      INFO("row " << i << " (" << runs->cell(i, c_mode) << "), " << name << " = "
+                  << runs->cell(i, column(name)));
+      CHECK(cr10::analysis::parse_double(runs->cell(i, column(name)), v));
+    }
+    if (!is_noise) {
+      double err = 0.0;
+      REQUIRE(cr10::analysis::parse_double(runs->cell(i, column("target_error_mean_m")), err));
+      CHECK(err > 0.0);
+      CHECK(err < 0.1);
+    }
+  }
+  CHECK(tracked == 4);
+  CHECK(noise == 4);
+
+  std::ifstream csv_in(dir / "study.csv");
+  const auto study = cr10::analysis::read_csv(csv_in, e);
+  REQUIRE(study);
+  CHECK(study->rows() == 8);  // (Ellipse 1, power:-0.33) and the noise-only controls, 4 modes
+  for (const char* name :
+       {"pattern", "persona", "mode", "beta_mean", "target_error_mean_m", "target_error_change_pct",
+        "effort_rate_rms", "effort_rate_rms_change_pct", "effort_reversals", "lag_s",
+        "completion_s_mean"}) {
+    INFO(name);
+    CHECK(study->column(name).has_value());
+  }
+  CHECK(fs::exists(dir / "targets" / "ellipse-1.csv"));
+  CHECK(fs::exists(dir / "logs" / "ellipse-1-power--0.33-path-rep0.csv"));
 }

@@ -1,5 +1,5 @@
 # Unit tests of analysis.
-cr10_test(test_analysis SOURCES test_beta.cpp test_csv.cpp LIBS analysis)
+cr10_test(test_analysis SOURCES test_beta.cpp test_csv.cpp test_operator_metrics.cpp LIBS analysis)
 # The shaping law judged on the executed path (control + the beta estimator).
 cr10_test(test_shaping_beta SOURCES test_shaping_beta.cpp LIBS control analysis)
 # cr10-shape command line, run as a process.

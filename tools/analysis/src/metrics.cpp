@@ -245,6 +245,14 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
   m.torque = torque_rate_metrics(log.t_s, log.tau_nm, a, b, options.torque_sg_window);
   m.fidelity = path_fidelity(log.t_s, log.tcp_x_m, log.tcp_y_m, log.joy_vx, log.joy_vy,
                              options.k_v_mps, m.motion);
+  m.effort = operator_effort(log.t_s, log.joy_vx, log.joy_vy, a, b);
+  std::vector<double> cmd_x(n);
+  std::vector<double> cmd_y(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cmd_x[i] = options.k_v_mps * log.joy_vx[i];
+    cmd_y[i] = options.k_v_mps * log.joy_vy[i];
+  }
+  m.lag = command_lag(log.t_s, cmd_x, cmd_y, log.tcp_x_m, log.tcp_y_m, a, b);
   return m;
 }
 

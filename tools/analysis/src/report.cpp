@@ -7,12 +7,13 @@
 #include <ostream>
 #include <string_view>
 
+#include "control/shaping.hpp"
+
 namespace cr10::analysis {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kTarget = -1.0 / 3.0;
-const char* const kModes[] = {"direct", "paper", "humanized"};
 
 std::string fmt(double v, int precision) {
   if (!std::isfinite(v)) {
@@ -72,6 +73,15 @@ const std::vector<std::string>& run_columns() {
       "latency_median_ns",
       "latency_p99_ns",
       "latency_max_ns",
+      "persona",
+      "target_error_mean_m",
+      "target_error_max_m",
+      "target_progress",
+      "effort_rate_rms_per_s",
+      "effort_reversals",
+      "lag_s",
+      "lag_correlation",
+      "stick_beta",
   };
   return kColumns;
 }
@@ -101,6 +111,15 @@ std::vector<std::string> run_cells(const NamedRun& run) {
       fmt(m.latency.n > 0 ? m.latency.median_ns : kNaN, 0),
       fmt(m.latency.n > 0 ? m.latency.p99_ns : kNaN, 0),
       fmt(m.latency.n > 0 ? m.latency.max_ns : kNaN, 0),
+      run.persona,
+      fmt(run.target.ok ? run.target.mean_m : kNaN, 5),
+      fmt(run.target.ok ? run.target.max_m : kNaN, 5),
+      fmt(run.target_progress >= 0.0 ? run.target_progress : kNaN, 4),
+      fmt(m.effort.ok ? m.effort.rate_rms_per_s : kNaN, 4),
+      m.effort.ok ? std::to_string(m.effort.reversals) : std::string("nan"),
+      fmt(m.lag.ok ? m.lag.lag_s : kNaN, 4),
+      fmt(m.lag.ok ? m.lag.correlation : kNaN, 4),
+      fmt(beta_value(run.stick_beta), 4),
   };
 }
 
@@ -154,7 +173,8 @@ void write_runs_json(std::ostream& out, const std::vector<NamedRun>& runs) {
     out << "  {";
     for (std::size_t c = 0; c < cells.size(); ++c) {
       out << (c ? ", " : "") << '"' << cols[c] << "\": ";
-      const bool text = c < 3;
+      const bool text =
+          cols[c] == "name" || cols[c] == "pattern" || cols[c] == "mode" || cols[c] == "persona";
       if (text) {
         out << '"';
         for (char ch : cells[c]) {
@@ -223,47 +243,78 @@ MeanStd mean_std(const std::vector<double>& values) {
 }
 
 std::vector<PatternStats> summarize(const std::vector<NamedRun>& runs,
-                                    const std::vector<std::string>& patterns) {
+                                    const std::vector<std::string>& patterns,
+                                    const std::vector<std::string>& personas) {
   std::vector<PatternStats> out;
   for (const std::string& p : patterns) {
-    PatternStats ps;
-    ps.pattern = p;
-    std::map<std::string, std::vector<const RunMetrics*>> by_mode;
-    for (const NamedRun& r : runs) {
-      if (r.pattern == p) {
-        by_mode[r.mode].push_back(&r.metrics);
-      }
-    }
-    for (const auto& [mode, list] : by_mode) {
-      const auto collect = [&list](auto getter) {
-        std::vector<double> v;
-        for (const RunMetrics* m : list) {
-          v.push_back(getter(*m));
+    for (const std::string& persona : personas) {
+      PatternStats ps;
+      ps.pattern = p;
+      ps.persona = persona;
+      std::map<std::string, std::vector<const NamedRun*>> by_run;
+      std::map<std::string, std::vector<const RunMetrics*>> by_mode;
+      for (const NamedRun& r : runs) {
+        if (r.pattern == p && r.persona == persona) {
+          by_mode[r.mode].push_back(&r.metrics);
+          by_run[r.mode].push_back(&r);
         }
-        return mean_std(v);
-      };
-      const auto moving = [](const RunMetrics& m, double v) { return m.motion.found ? v : kNaN; };
-      ModeStats s;
-      s.beta = collect([](const RunMetrics& m) { return beta_value(m.beta); });
-      s.beta_nonlinear =
-          collect([](const RunMetrics& m) { return m.beta.ok ? m.beta.beta_nonlinear : kNaN; });
-      s.beta_input = collect([](const RunMetrics& m) { return beta_value(m.beta_input); });
-      s.completion_s = collect([&](const RunMetrics& m) { return moving(m, m.completion_time_s); });
-      s.sum_peak =
-          collect([&](const RunMetrics& m) { return moving(m, m.torque.sum_peak_abs_nmps); });
-      s.rms_signed =
-          collect([&](const RunMetrics& m) { return moving(m, m.torque.rms_signed_sum_nmps); });
-      s.sum_joint_rms =
-          collect([&](const RunMetrics& m) { return moving(m, m.torque.sum_joint_rms_nmps); });
-      s.fidelity_mean_m =
-          collect([](const RunMetrics& m) { return m.fidelity.ok ? m.fidelity.mean_m : kNaN; });
-      s.fidelity_max_m =
-          collect([](const RunMetrics& m) { return m.fidelity.ok ? m.fidelity.max_m : kNaN; });
-      s.mean_speed_mps = collect([&](const RunMetrics& m) { return moving(m, m.mean_speed_mps); });
-      s.limit_fraction = collect([](const RunMetrics& m) { return m.limit_active_fraction; });
-      ps.modes[mode] = s;
+      }
+      if (by_mode.empty()) {
+        continue;
+      }
+      for (const auto& [mode, list] : by_mode) {
+        const auto collect = [&list](auto getter) {
+          std::vector<double> v;
+          for (const RunMetrics* m : list) {
+            v.push_back(getter(*m));
+          }
+          return mean_std(v);
+        };
+        const auto collect_run = [&by_run, &mode](auto getter) {
+          std::vector<double> v;
+          for (const NamedRun* r : by_run[mode]) {
+            v.push_back(getter(*r));
+          }
+          return mean_std(v);
+        };
+        const auto moving = [](const RunMetrics& m, double v) { return m.motion.found ? v : kNaN; };
+        ModeStats s;
+        s.beta = collect([](const RunMetrics& m) { return beta_value(m.beta); });
+        s.beta_nonlinear =
+            collect([](const RunMetrics& m) { return m.beta.ok ? m.beta.beta_nonlinear : kNaN; });
+        s.beta_input = collect([](const RunMetrics& m) { return beta_value(m.beta_input); });
+        s.completion_s =
+            collect([&](const RunMetrics& m) { return moving(m, m.completion_time_s); });
+        s.sum_peak =
+            collect([&](const RunMetrics& m) { return moving(m, m.torque.sum_peak_abs_nmps); });
+        s.rms_signed =
+            collect([&](const RunMetrics& m) { return moving(m, m.torque.rms_signed_sum_nmps); });
+        s.sum_joint_rms =
+            collect([&](const RunMetrics& m) { return moving(m, m.torque.sum_joint_rms_nmps); });
+        s.fidelity_mean_m =
+            collect([](const RunMetrics& m) { return m.fidelity.ok ? m.fidelity.mean_m : kNaN; });
+        s.fidelity_max_m =
+            collect([](const RunMetrics& m) { return m.fidelity.ok ? m.fidelity.max_m : kNaN; });
+        s.mean_speed_mps =
+            collect([&](const RunMetrics& m) { return moving(m, m.mean_speed_mps); });
+        s.limit_fraction = collect([](const RunMetrics& m) { return m.limit_active_fraction; });
+        s.effort_rms = collect(
+            [](const RunMetrics& m) { return m.effort.ok ? m.effort.rate_rms_per_s : kNaN; });
+        s.reversals = collect([](const RunMetrics& m) {
+          return m.effort.ok ? static_cast<double>(m.effort.reversals) : kNaN;
+        });
+        s.lag_s = collect([](const RunMetrics& m) { return m.lag.ok ? m.lag.lag_s : kNaN; });
+        s.target_mean_m =
+            collect_run([](const NamedRun& r) { return r.target.ok ? r.target.mean_m : kNaN; });
+        s.target_max_m =
+            collect_run([](const NamedRun& r) { return r.target.ok ? r.target.max_m : kNaN; });
+        s.target_progress = collect_run(
+            [](const NamedRun& r) { return r.target_progress >= 0.0 ? r.target_progress : kNaN; });
+        s.stick_beta = collect_run([](const NamedRun& r) { return beta_value(r.stick_beta); });
+        ps.modes[mode] = s;
+      }
+      out.push_back(std::move(ps));
     }
-    out.push_back(std::move(ps));
   }
   return out;
 }
@@ -361,7 +412,8 @@ void write_study_markdown(std::ostream& out, const std::vector<PatternStats>& st
       << "|---|---|---|---|---|---|---|---|\n";
   for (const PatternStats& p : stats) {
     const ModeStats* d = find(p, "direct");
-    for (const char* mode : kModes) {
+    for (const control::ShapingMode sm : control::kShapingModes) {
+      const char* mode = control::to_string(sm);
       const ModeStats* s = find(p, mode);
       if (s == nullptr) {
         continue;
@@ -378,14 +430,17 @@ void write_study_markdown(std::ostream& out, const std::vector<PatternStats>& st
 }
 
 void write_study_csv(std::ostream& out, const std::vector<PatternStats>& stats) {
-  out << "pattern,mode,n,beta_mean,beta_std,beta_nonlinear_mean,beta_input_mean,"
+  out << "pattern,persona,mode,n,beta_mean,beta_std,beta_nonlinear_mean,beta_input_mean,"
          "beta_deviation_reduction_pct,completion_s_mean,completion_s_std,completion_change_pct,"
          "sum_peak_mean,sum_peak_std,sum_peak_change_pct,rms_signed_mean,rms_signed_std,"
          "rms_signed_change_pct,sum_joint_rms_mean,sum_joint_rms_change_pct,fidelity_mean_m,"
-         "fidelity_max_m,mean_speed_mps,limit_fraction\n";
+         "fidelity_max_m,mean_speed_mps,limit_fraction,target_error_mean_m,target_error_max_m,"
+         "target_error_change_pct,target_progress,effort_rate_rms,effort_rate_rms_change_pct,"
+         "effort_reversals,effort_reversals_change_pct,lag_s,stick_beta\n";
   for (const PatternStats& p : stats) {
     const ModeStats* d = find(p, "direct");
-    for (const char* mode : kModes) {
+    for (const control::ShapingMode sm : control::kShapingModes) {
+      const char* mode = control::to_string(sm);
       const ModeStats* s = find(p, mode);
       if (s == nullptr) {
         continue;
@@ -393,9 +448,9 @@ void write_study_csv(std::ostream& out, const std::vector<PatternStats>& stats) 
       const auto change = [d, s](const MeanStd ModeStats::*field) {
         return d ? change_pct((d->*field).mean, (s->*field).mean) : kNaN;
       };
-      out << p.pattern << ',' << mode << ',' << s->beta.n << ',' << fmt(s->beta.mean, 5) << ','
-          << fmt(s->beta.std, 5) << ',' << fmt(s->beta_nonlinear.mean, 5) << ','
-          << fmt(s->beta_input.mean, 5) << ','
+      out << p.pattern << ',' << p.persona << ',' << mode << ',' << s->beta.n << ','
+          << fmt(s->beta.mean, 5) << ',' << fmt(s->beta.std, 5) << ','
+          << fmt(s->beta_nonlinear.mean, 5) << ',' << fmt(s->beta_input.mean, 5) << ','
           << fmt(d ? beta_deviation_reduction_pct(d->beta.mean, s->beta.mean) : kNaN, 2) << ','
           << fmt(s->completion_s.mean, 4) << ',' << fmt(s->completion_s.std, 4) << ','
           << fmt(change(&ModeStats::completion_s), 2) << ',' << fmt(s->sum_peak.mean, 4) << ','
@@ -404,9 +459,211 @@ void write_study_csv(std::ostream& out, const std::vector<PatternStats>& stats) 
           << fmt(change(&ModeStats::rms_signed), 2) << ',' << fmt(s->sum_joint_rms.mean, 4) << ','
           << fmt(change(&ModeStats::sum_joint_rms), 2) << ',' << fmt(s->fidelity_mean_m.mean, 6)
           << ',' << fmt(s->fidelity_max_m.mean, 6) << ',' << fmt(s->mean_speed_mps.mean, 5) << ','
-          << fmt(s->limit_fraction.mean, 4) << '\n';
+          << fmt(s->limit_fraction.mean, 4) << ',' << fmt(s->target_mean_m.mean, 6) << ','
+          << fmt(s->target_max_m.mean, 6) << ',' << fmt(change(&ModeStats::target_mean_m), 2) << ','
+          << fmt(s->target_progress.mean, 4) << ',' << fmt(s->effort_rms.mean, 4) << ','
+          << fmt(change(&ModeStats::effort_rms), 2) << ',' << fmt(s->reversals.mean, 2) << ','
+          << fmt(change(&ModeStats::reversals), 2) << ',' << fmt(s->lag_s.mean, 4) << ','
+          << fmt(s->stick_beta.mean, 5) << '\n';
     }
   }
+}
+
+namespace {
+
+// "v (+d %)" against the direct value of the same cell; "v" for direct itself.
+std::string with_change(const ModeStats* d, const ModeStats* s, const MeanStd ModeStats::*field,
+                        double scale, int precision, bool is_direct) {
+  if (s == nullptr || (s->*field).n == 0) {
+    return "n/a";
+  }
+  std::string text = fmt((s->*field).mean * scale, precision);
+  if (!is_direct && d != nullptr) {
+    text += " (" + pct(change_pct((d->*field).mean, (s->*field).mean)) + ")";
+  }
+  return text;
+}
+
+}  // namespace
+
+void write_tracking_markdown(std::ostream& out, const std::vector<PatternStats>& stats,
+                             const std::vector<PatternStats>& noise, std::size_t repetitions) {
+  std::vector<const char*> modes;
+  for (const control::ShapingMode m : control::kShapingModes) {
+    modes.push_back(control::to_string(m));
+  }
+  const auto header = [&](const char* first_cols, const char* rule) {
+    out << first_cols;
+    for (const char* m : modes) {
+      out << " " << m << " |";
+    }
+    out << '\n' << rule;
+    for (std::size_t i = 0; i < modes.size(); ++i) {
+      out << "---|";
+    }
+    out << '\n';
+  };
+
+  out << "### Table T1: beta of the executed TCP path, closed-loop operator (mean ± std over "
+      << repetitions << " seeds)\n\n"
+      << "stick β: the operator's own input (Savitzky–Golay 41 samples, tremor out), direct "
+         "mode. Bold: the mode closest to −1/3.\n\n";
+  header("| Pattern | persona | stick β |", "|---|---|---|");
+  std::map<std::string, int> beta_best;
+  std::map<std::string, int> target_best;
+  std::map<std::string, int> effort_best;
+  std::map<std::string, int> reversal_best;
+  std::map<std::string, std::vector<double>> target_rel;
+  std::map<std::string, std::vector<double>> effort_rel;
+  std::map<std::string, std::vector<double>> reversal_rel;
+  const auto best_of = [&](const PatternStats& p, auto score) {
+    const char* best = nullptr;
+    double best_v = std::numeric_limits<double>::infinity();
+    for (const char* m : modes) {
+      const ModeStats* s = find(p, m);
+      const double v = s ? score(*s) : kNaN;
+      if (std::isfinite(v) && v < best_v) {
+        best_v = v;
+        best = m;
+      }
+    }
+    return best;
+  };
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    const char* bb = best_of(p, [](const ModeStats& s) { return std::abs(s.beta.mean - kTarget); });
+    out << "| " << p.pattern << " | " << p.persona << " | " << (d ? pm(d->stick_beta, 3) : "n/a")
+        << " |";
+    for (const char* m : modes) {
+      const ModeStats* s = find(p, m);
+      const bool bold = bb != nullptr && std::string_view(bb) == m;
+      out << ' ' << (bold ? "**" : "") << (s ? pm(s->beta, 3) : "n/a") << (bold ? "**" : "")
+          << " |";
+    }
+    out << '\n';
+    if (bb) {
+      ++beta_best[bb];
+    }
+    if (const char* b = best_of(p, [](const ModeStats& s) { return s.target_mean_m.mean; })) {
+      ++target_best[b];
+    }
+    if (const char* b = best_of(p, [](const ModeStats& s) { return s.effort_rms.mean; })) {
+      ++effort_best[b];
+    }
+    if (const char* b = best_of(p, [](const ModeStats& s) { return s.reversals.mean; })) {
+      ++reversal_best[b];
+    }
+    for (const char* m : modes) {
+      const ModeStats* s = find(p, m);
+      if (d && s) {
+        target_rel[m].push_back(change_pct(d->target_mean_m.mean, s->target_mean_m.mean));
+        effort_rel[m].push_back(change_pct(d->effort_rms.mean, s->effort_rms.mean));
+        reversal_rel[m].push_back(change_pct(d->reversals.mean, s->reversals.mean));
+      }
+    }
+  }
+  out << '\n';
+
+  out << "### Table T2: target error, mean [mm] (Δ% against direct), and the worst case\n\n"
+      << "Distance of each executed TCP sample of the motion window from the displayed target "
+         "(`hal::TargetPath`, the operator's own); max = mean over seeds of the per-run maximum; "
+         "progress = least share of the target's length the executed path got through, in "
+         "order.\n\n";
+  header("| Pattern | persona | max direct | progress |", "|---|---|---|---|");
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    double progress = std::numeric_limits<double>::infinity();
+    for (const char* m : modes) {
+      if (const ModeStats* s = find(p, m); s && s->target_progress.n > 0) {
+        progress = std::min(progress, s->target_progress.mean);
+      }
+    }
+    out << "| " << p.pattern << " | " << p.persona << " | "
+        << (d ? fmt(d->target_max_m.mean * 1e3, 1) : "n/a") << " | "
+        << (std::isfinite(progress) ? fmt(100.0 * progress, 1) + " %" : "n/a") << " |";
+    for (const char* m : modes) {
+      out << ' '
+          << with_change(d, find(p, m), &ModeStats::target_mean_m, 1e3, 1,
+                         std::string_view(m) == "direct")
+          << " |";
+    }
+    out << '\n';
+  }
+  out << '\n';
+
+  out << "### Table T3: operator effort, RMS stick rate [1/s] / corrective reversals (Δ% "
+         "against direct)\n\n"
+      << "RMS of |du/dt| of the smoothed stick over the motion window; reversals: sign changes "
+         "(hysteresis 0.05 1/s) of the stick's rate normal to its own direction "
+         "(`analysis/operator_metrics.hpp`).\n\n";
+  header("| Pattern | persona |", "|---|---|");
+  for (const PatternStats& p : stats) {
+    const ModeStats* d = find(p, "direct");
+    out << "| " << p.pattern << " | " << p.persona << " |";
+    for (const char* m : modes) {
+      const bool is_d = std::string_view(m) == "direct";
+      out << ' ' << with_change(d, find(p, m), &ModeStats::effort_rms, 1.0, 3, is_d) << " / "
+          << with_change(d, find(p, m), &ModeStats::reversals, 1.0, 1, is_d) << " |";
+    }
+    out << '\n';
+  }
+  out << '\n';
+
+  out << "### Table T4: completion time [s] / lag [s] / Σ RMS dτ/dt [N·m/s] (mean)\n\n"
+      << "Completion: the motion window (TCP faster than 0.01 m/s). Lag: the delay that "
+         "maximizes the correlation of K_v·stick with the executed TCP velocity.\n\n";
+  header("| Pattern | persona |", "|---|---|");
+  for (const PatternStats& p : stats) {
+    out << "| " << p.pattern << " | " << p.persona << " |";
+    for (const char* m : modes) {
+      const ModeStats* s = find(p, m);
+      out << ' '
+          << (s ? fmt(s->completion_s.mean, 2) + " / " + fmt(s->lag_s.mean, 3) + " / " +
+                      fmt(s->rms_signed.mean, 1)
+                : std::string("n/a"))
+          << " |";
+    }
+    out << '\n';
+  }
+  out << '\n';
+
+  out << "### Noise-only controls (`operator:noise`: the operator's noise, no shape)\n\n"
+      << "Noise alone obeys the power law (Maoz et al. 2005): read every beta above against "
+         "these.\n\n"
+      << "| mode | stick β | executed β | seeds |\n|---|---|---|---|\n";
+  for (const PatternStats& p : noise) {
+    for (const char* m : modes) {
+      if (const ModeStats* s = find(p, m)) {
+        out << "| " << m << " | " << pm(s->beta_input, 3) << " | " << pm(s->beta, 3) << " | "
+            << s->beta.n << " |\n";
+      }
+    }
+  }
+  out << '\n';
+
+  out << "### Tally over the " << stats.size() << " pattern × persona cells\n\n"
+      << "| mode | β closest to −1/3 | least target error | least RMS stick rate | fewest "
+         "reversals | median Δ% target error | median Δ% RMS stick rate | median Δ% "
+         "reversals |\n|---|---|---|---|---|---|---|---|\n";
+  const auto median = [](std::vector<double> v) {
+    v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }),
+            v.end());
+    if (v.empty()) {
+      return kNaN;
+    }
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  };
+  for (const char* m : modes) {
+    const bool is_d = std::string_view(m) == "direct";
+    out << "| " << m << " | " << beta_best[m] << " | " << target_best[m] << " | " << effort_best[m]
+        << " | " << reversal_best[m] << " | "
+        << (is_d ? std::string("—") : pct(median(target_rel[m]))) << " | "
+        << (is_d ? std::string("—") : pct(median(effort_rel[m]))) << " | "
+        << (is_d ? std::string("—") : pct(median(reversal_rel[m]))) << " |\n";
+  }
+  out << '\n';
 }
 
 }  // namespace cr10::analysis

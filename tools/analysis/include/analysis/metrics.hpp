@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "analysis/beta.hpp"
+#include "analysis/operator_metrics.hpp"
 #include "analysis/run_log.hpp"
 
 namespace cr10::analysis {
@@ -108,6 +109,8 @@ struct RunMetrics {
   std::uint32_t limit_flags_seen = 0;  //!< union of the limit flags of ACTIVE ticks
   std::size_t active_ticks = 0;
   LatencyStats latency;
+  OperatorEffort effort;  //!< the stick over the motion window (analysis/operator_metrics.hpp)
+  CommandLag lag;         //!< executed motion behind K_v x stick over the motion window
 };
 
 //! All metrics of a run log. When the arm never moved, motion.found is false and the motion

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "analysis/metrics.hpp"
+#include "analysis/operator_metrics.hpp"
 
 namespace cr10::analysis {
 
@@ -18,6 +19,14 @@ struct NamedRun {
   std::string mode;     //!< shaping mode (from the log)
   int rep = 0;          //!< repetition index
   RunMetrics metrics;
+  //! Closed-loop operator runs (cr10-study --operator tracking): the speed persona ("" for other
+  //! runs), the target error against the displayed target, the share of the target's length the
+  //! executed path got through in order [0, 1] (NaN when there is no target) and the beta of the
+  //! operator's own stick input (tremor filtered, the persona's exponent).
+  std::string persona;
+  TargetError target;
+  double target_progress = -1.0;
+  BetaResult stick_beta;
 };
 
 //! Column names of the per-run table, in order (also the CSV header and the JSON keys).
@@ -46,17 +55,22 @@ struct MeanStd {
 struct ModeStats {
   MeanStd beta, beta_nonlinear, beta_input, completion_s, sum_peak, rms_signed, sum_joint_rms,
       fidelity_mean_m, fidelity_max_m, mean_speed_mps, limit_fraction;
+  // Operator metrics (NaN-free only for runs that have them).
+  MeanStd target_mean_m, target_max_m, target_progress, effort_rms, reversals, lag_s, stick_beta;
 };
 
-//! The statistics of every mode of one pattern.
+//! The statistics of every mode of one pattern (and persona).
 struct PatternStats {
   std::string pattern;
+  std::string persona;                     //!< "" for scripted runs
   std::map<std::string, ModeStats> modes;  //!< by mode name
 };
 
-//! Groups runs by pattern (in the order of `patterns`) and mode.
+//! Groups runs by pattern (in the order of `patterns`), persona (in the order of `personas`;
+//! the default {""} is the scripted study) and mode.
 [[nodiscard]] std::vector<PatternStats> summarize(const std::vector<NamedRun>& runs,
-                                                  const std::vector<std::string>& patterns);
+                                                  const std::vector<std::string>& patterns,
+                                                  const std::vector<std::string>& personas = {""});
 
 //! Δ% reduction of the deviation from −1/3: 100·(|β_ref + 1/3| − |β + 1/3|)/|β_ref + 1/3|;
 //! positive = closer to −1/3 than the reference. NaN when the reference deviation is 0.
@@ -69,7 +83,15 @@ struct PatternStats {
 //! of per-joint RMS, path fidelity, limit activity), and a tally against the goals.
 void write_study_markdown(std::ostream& out, const std::vector<PatternStats>& stats,
                           std::size_t repetitions);
-//! The same numbers as one CSV table: one row per (pattern, mode).
+//! The same numbers as one CSV table: one row per (pattern, persona, mode).
 void write_study_csv(std::ostream& out, const std::vector<PatternStats>& stats);
+
+//! The closed-loop study tables in Markdown (cr10-study --operator tracking): per pattern and
+//! persona and mode, the executed beta (and the stick's), target error, operator effort (RMS
+//! stick rate, corrective reversals) relative to direct, completion time, lag, Σ RMS dτ/dt; the
+//! noise-only controls (`noise`: one PatternStats with persona "noise") beside them; a tally of
+//! which mode costs least target error and effort.
+void write_tracking_markdown(std::ostream& out, const std::vector<PatternStats>& stats,
+                             const std::vector<PatternStats>& noise, std::size_t repetitions);
 
 }  // namespace cr10::analysis
