@@ -500,7 +500,9 @@ TEST_CASE("every tick signal stays inside its declared range under adversarial i
   for (std::uint64_t m : r.active_per_mode) {
     CHECK(m > n / 100);
   }
-  CHECK(r.faults > 10U);
+  // About one fault per 2000 ticks is scheduled: at least one per 4000, and more than 10 in a
+  // full run (the sanitizer and Debug builds run 2e4 ticks).
+  CHECK(r.faults > std::min<std::uint64_t>(10U, n / 4000U));
 }
 
 TEST_CASE("docs/numerics.md shows the code's range and division tables", "[ranges][docs]") {
