@@ -16,6 +16,7 @@
 #include "firmware/control_core.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
+#include "manual_joystick.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
 
@@ -28,30 +29,7 @@ using cr10::firmware::TickRecord;
 
 constexpr std::int64_t kPeriodNs = 8'000'000;
 
-//! A joystick the test drives by hand: stick, buttons and connection are plain fields.
-class ManualJoystick final : public cr10::hal::Joystick {
- public:
-  float vx = 0.0F;
-  float vy = 0.0F;
-  std::uint32_t buttons = 0;
-  bool connected = true;
-  bool init(std::string& /*error*/) override { return true; }
-  cr10::hal::DeviceStatus read(std::int64_t now_ns,
-                               cr10::hal::JoystickState& out) noexcept override {
-    out.vx = vx;
-    out.vy = vy;
-    out.buttons = buttons;
-    out.receive_time_ns = now_ns;
-    out.sequence = ++seq_;
-    out.connected = connected;
-    return connected ? cr10::hal::DeviceStatus::kOk : cr10::hal::DeviceStatus::kDisconnected;
-  }
-  void shutdown() noexcept override {}
-  const char* name() const noexcept override { return "manual"; }
-
- private:
-  std::uint64_t seq_ = 0;
-};
+using cr10::test::ManualJoystick;
 
 cr10::hal::JointArray to_array(const cr10::control::Vec6& v) {
   cr10::hal::JointArray a{};

@@ -25,6 +25,7 @@
 #include "control/path_shaping.hpp"
 #include "firmware/control_core.hpp"
 #include "hal_host/sim_robot_link.hpp"
+#include "manual_joystick.hpp"
 
 namespace {
 
@@ -39,27 +40,7 @@ namespace ctl = cr10::control;
 constexpr std::int64_t kPeriodNs = 8'000'000;
 constexpr double kPeriodS = 0.008;
 
-class ManualJoystick final : public hal::Joystick {
- public:
-  float vx = 0.0F;
-  float vy = 0.0F;
-  std::uint32_t buttons = 0;
-  bool init(std::string& /*error*/) override { return true; }
-  hal::DeviceStatus read(std::int64_t now_ns, hal::JoystickState& out) noexcept override {
-    out.vx = vx;
-    out.vy = vy;
-    out.buttons = buttons;
-    out.receive_time_ns = now_ns;
-    out.sequence = ++seq_;
-    out.connected = true;
-    return hal::DeviceStatus::kOk;
-  }
-  void shutdown() noexcept override {}
-  const char* name() const noexcept override { return "manual"; }
-
- private:
-  std::uint64_t seq_ = 0;
-};
+using cr10::test::ManualJoystick;
 
 hal::JointArray to_array(const ctl::Vec6& v) {
   hal::JointArray a{};

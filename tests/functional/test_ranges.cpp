@@ -25,6 +25,7 @@
 #include "control/signal_ranges.hpp"
 #include "firmware/control_core.hpp"
 #include "hal_host/sim_robot_link.hpp"
+#include "manual_joystick.hpp"
 
 #ifndef CR10_RANGES_TICKS
 #define CR10_RANGES_TICKS 1000000
@@ -42,29 +43,7 @@ using rg::Signal;
 
 constexpr std::int64_t kPeriodNs = 8'000'000;
 
-class ManualJoystick final : public cr10::hal::Joystick {
- public:
-  float vx = 0.0F;
-  float vy = 0.0F;
-  std::uint32_t buttons = 0;
-  bool connected = true;
-  bool init(std::string& /*error*/) override { return true; }
-  cr10::hal::DeviceStatus read(std::int64_t now_ns,
-                               cr10::hal::JoystickState& out) noexcept override {
-    out.vx = vx;
-    out.vy = vy;
-    out.buttons = buttons;
-    out.receive_time_ns = now_ns;
-    out.sequence = ++seq_;
-    out.connected = connected;
-    return connected ? cr10::hal::DeviceStatus::kOk : cr10::hal::DeviceStatus::kDisconnected;
-  }
-  void shutdown() noexcept override {}
-  const char* name() const noexcept override { return "manual"; }
-
- private:
-  std::uint64_t seq_ = 0;
-};
+using cr10::test::ManualJoystick;
 
 std::uint64_t ticks_to_run() {
   if (const char* e = std::getenv("CR10_RANGES_TICKS"); e != nullptr && *e != '\0') {
