@@ -318,7 +318,8 @@ TEST_CASE("position limits are never exceeded while driving into them", "[core][
   CHECK(rig.core->state() == CoreState::kActive);
 }
 
-TEST_CASE("the tick allocates nothing over 1e5 ticks", "[core][alloc]") {
+TEST_CASE("the tick allocates nothing over 1e5 ticks (1e4 in slow builds)", "[core][alloc]") {
+  constexpr int kTicks = CR10_SLOW_BUILD ? 10000 : 100000;
   cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
   cr10::hal::PatternParams p;
   p.pattern = cr10::hal::Pattern::kFigureEight;
@@ -341,7 +342,7 @@ TEST_CASE("the tick allocates nothing over 1e5 ticks", "[core][alloc]") {
   {
     cr10::test::AllocationScope scope;
     TickRecord r;
-    for (int k = 0; k < 100000; ++k) {
+    for (int k = 0; k < kTicks; ++k) {
       now += kPeriodNs;
       core.tick(now);
       while (ring->try_pop(r)) {
@@ -350,7 +351,7 @@ TEST_CASE("the tick allocates nothing over 1e5 ticks", "[core][alloc]") {
     allocations = scope.allocations();
   }
   CHECK(core.state() == CoreState::kActive);
-  CHECK(core.stats().ticks == 100001U);
+  CHECK(core.stats().ticks == kTicks + 1U);
   CHECK(allocations == 0U);
 }
 

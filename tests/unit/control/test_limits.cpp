@@ -85,7 +85,8 @@ TEST_CASE("random command sequences never exceed position, speed or acceleration
   JointLimiter lim(l);
   int violations = 0;
   long ticks = 0;
-  constexpr int kSequences = 100000;
+  // 1e5 sequences (> 1e6 steps) in the optimized build, a tenth where the code runs slowly.
+  constexpr int kSequences = CR10_SLOW_BUILD ? 10000 : 100000;
   for (int seq = 0; seq < kSequences; ++seq) {
     // Start near a limit (or anywhere), at rest or at a speed that can still brake.
     Vec6 q0;
@@ -124,7 +125,7 @@ TEST_CASE("random command sequences never exceed position, speed or acceleration
     violations += c.violations;
   }
   CHECK(violations == 0);
-  CHECK(ticks > 1000000);
+  CHECK(ticks > 10L * kSequences);
 }
 
 TEST_CASE("from full speed toward a limit the joint stops before it", "[limits]") {
