@@ -11,6 +11,10 @@ cr10_test(test_stop_process SOURCES test_stop_process.cpp LIBS Threads::Threads)
 add_dependencies(test_stop_process cr10-teleop cr10-sim)
 target_compile_definitions(test_stop_process PRIVATE
   CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>" CR10_SIM_BIN="$<TARGET_FILE:cr10-sim>")
+# Re-activation on the run loop's activation thread while the tick keeps its period.
+cr10_test(test_link_activation
+  SOURCES test_link_activation.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host platform Threads::Threads)
 # Mode path on the whole core: fidelity, lag bound, stops, idempotence ([.figures]: the table).
 cr10_test(test_path_mode
   SOURCES test_path_mode.cpp

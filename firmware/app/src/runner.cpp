@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "analysis/beta.hpp"
+#include "app/link_activator.hpp"
 #include "control/kinematics.hpp"
 #include "firmware/csv_logger.hpp"
 #include "platform/clock.hpp"
@@ -23,13 +24,63 @@ double percentile(std::vector<double> v, double q) {
   return v[idx];
 }
 
+//! The samples of one figure within a fixed memory: every sample until the capacity is reached,
+//! then every second one (the stored ones thinned in place), then every fourth, ...: a uniform
+//! subsample of the whole run for its percentiles, however long it runs. The maximum is exact.
+class DecimatingSamples {
+ public:
+  explicit DecimatingSamples(std::size_t capacity) : capacity_(capacity) { v_.reserve(capacity); }
+  void add(double x) {
+    max_ = n_ == 0 ? x : std::max(max_, x);
+    const std::uint64_t i = n_++;
+    if (i % stride_ != 0) {
+      return;
+    }
+    if (v_.size() == capacity_) {
+      // Sample k of v_ is sample k * stride_ of the run: keep the even ones.
+      std::size_t j = 0;
+      for (std::size_t k = 0; k < v_.size(); k += 2) {
+        v_[j++] = v_[k];
+      }
+      v_.resize(j);
+      stride_ *= 2;
+      if (i % stride_ != 0) {
+        return;
+      }
+    }
+    v_.push_back(x);
+  }
+  [[nodiscard]] double percentile(double q) const { return cr10::app::percentile(v_, q); }
+  [[nodiscard]] double max() const { return n_ == 0 ? 0.0 : max_; }
+
+ private:
+  std::size_t capacity_;
+  std::vector<double> v_;
+  std::uint64_t n_ = 0;
+  std::uint64_t stride_ = 1;
+  double max_ = 0.0;
+};
+
 struct PathCollector {
-  std::vector<double> t_s, x_m, y_m, compute_ns, latency_ns;
+  // The executed TCP path for the summary's beta: the first kSummaryPathSamples samples.
+  std::vector<double> t_s, x_m, y_m;
+  DecimatingSamples compute_ns{kSummaryStatSamples};
+  DecimatingSamples latency_ns{kSummaryStatSamples};
+  // Completion time over the whole run, streaming: first and last sample above the threshold.
+  bool have_prev = false;
+  double prev_t_s = 0.0, prev_x_m = 0.0, prev_y_m = 0.0;
+  double first_move_s = -1.0, last_move_s = -1.0;
+  std::uint64_t path_samples = 0;
   std::uint64_t active_ticks = 0;
   std::uint64_t limited_ticks = 0;
   std::uint32_t faults_seen = 0;
   std::uint32_t faults_prev = 0;
   bool refused_prev = false;
+  PathCollector() {
+    t_s.reserve(kSummaryPathSamples);
+    x_m.reserve(kSummaryPathSamples);
+    y_m.reserve(kSummaryPathSamples);
+  }
 };
 
 }  // namespace
@@ -103,12 +154,30 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
       return;  // invalid feedback (a FAULT): no path sample
     }
     const control::Vec3 p = control::tcp_pose(model, q).translation();
-    path.t_s.push_back(static_cast<double>(r.t_ns) * 1e-9);
-    path.x_m.push_back(p.x());
-    path.y_m.push_back(p.y());
-    path.compute_ns.push_back(static_cast<double>(r.compute_ns));
+    const double t_s = static_cast<double>(r.t_ns) * 1e-9;
+    if (path.have_prev && t_s > path.prev_t_s) {
+      const double v =
+          std::hypot(p.x() - path.prev_x_m, p.y() - path.prev_y_m) / (t_s - path.prev_t_s);
+      if (v > kMotionSpeedThreshold_mps) {
+        if (path.first_move_s < 0.0) {
+          path.first_move_s = t_s;  // as the stored-path window: the later sample of the pair
+        }
+        path.last_move_s = t_s;
+      }
+    }
+    path.have_prev = true;
+    path.prev_t_s = t_s;
+    path.prev_x_m = p.x();
+    path.prev_y_m = p.y();
+    ++path.path_samples;
+    if (path.t_s.size() < kSummaryPathSamples) {
+      path.t_s.push_back(t_s);
+      path.x_m.push_back(p.x());
+      path.y_m.push_back(p.y());
+    }
+    path.compute_ns.add(static_cast<double>(r.compute_ns));
     if (r.latency_ns >= 0) {
-      path.latency_ns.push_back(static_cast<double>(r.latency_ns));
+      path.latency_ns.add(static_cast<double>(r.latency_ns));
     }
     if (r.state == firmware::CoreState::kActive) {
       ++path.active_ticks;
@@ -135,6 +204,10 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     }
     logger.start_thread();
   }
+  std::unique_ptr<LinkActivator> activator;
+  if (link.activation_blocks()) {
+    activator = std::make_unique<LinkActivator>(link, notices);
+  }
   platform::PeriodicTimer timer(*clock, period_ns);
   timer.start(clock->now_ns() + period_ns);
   const std::int64_t t_start_ns = clock->now_ns();
@@ -150,10 +223,29 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     if (manual != nullptr && ring->size_approx() > firmware::kRecordRingCapacity / 2) {
       logger.drain();
     }
-    if (core.link_activation_requested()) {
+    // Re-activation after a link fault: on the activation thread when activate() may block
+    // (the tick keeps its period and the core stays in FAULT until the result), else inline.
+    if (activator) {
+      if (core.link_activation_requested()) {
+        activator->request();
+      }
+      switch (activator->poll()) {
+        case LinkActivator::Result::kSucceeded:
+          core.link_reactivated();
+          break;
+        case LinkActivator::Result::kFailed:
+          core.link_activation_failed();
+          break;
+        case LinkActivator::Result::kIdle:
+        case LinkActivator::Result::kBusy:
+          break;
+      }
+    } else if (core.link_activation_requested()) {
       std::string e;
       if (link.activate(e)) {
         core.link_reactivated();
+      } else {
+        core.link_activation_failed();
       }
     }
     const double t_s = static_cast<double>(info.wake_ns - t_start_ns) * 1e-9;
@@ -186,6 +278,7 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
       break;
     }
   }
+  activator.reset();  // waits for an activation in progress: deactivate() comes after it
   logger.stop();
   link.deactivate();
   summary.log_rows = logger.rows_written();
@@ -201,20 +294,22 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   summary.final_state = core.state();
   summary.faults = core.faults();
   summary.fault_causes_seen = path.faults_seen;
-  summary.compute_median_ns = percentile(path.compute_ns, 0.5);
-  summary.compute_p99_ns = percentile(path.compute_ns, 0.99);
-  summary.compute_max_ns = path.compute_ns.empty()
-                               ? 0.0
-                               : *std::max_element(path.compute_ns.begin(), path.compute_ns.end());
-  summary.latency_median_ns = percentile(path.latency_ns, 0.5);
-  summary.latency_max_ns = path.latency_ns.empty()
-                               ? 0.0
-                               : *std::max_element(path.latency_ns.begin(), path.latency_ns.end());
+  summary.compute_median_ns = path.compute_ns.percentile(0.5);
+  summary.compute_p99_ns = path.compute_ns.percentile(0.99);
+  summary.compute_max_ns = path.compute_ns.max();
+  summary.latency_median_ns = path.latency_ns.percentile(0.5);
+  summary.latency_max_ns = path.latency_ns.max();
   summary.limit_active_fraction = path.active_ticks > 0 ? static_cast<double>(path.limited_ticks) /
                                                               static_cast<double>(path.active_ticks)
                                                         : 0.0;
 
-  // Completion time: first to last sample whose TCP speed exceeds the motion threshold.
+  // Completion time: first to last sample whose TCP speed exceeds the motion threshold (the
+  // whole run); beta: over the same window within the stored path (its first samples).
+  if (path.first_move_s >= 0.0 && path.last_move_s > path.first_move_s) {
+    summary.completion_time_s = path.last_move_s - path.first_move_s;
+  }
+  summary.path_samples_total = path.path_samples;
+  summary.path_samples_used = path.t_s.size();
   const std::size_t n = path.t_s.size();
   std::size_t first = n;
   std::size_t last = 0;
@@ -230,7 +325,6 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     }
   }
   if (first < n && last > first) {
-    summary.completion_time_s = path.t_s[last] - path.t_s[first];
     const auto b = static_cast<std::ptrdiff_t>(first);
     const auto e = static_cast<std::ptrdiff_t>(last + 1);
     const std::vector<double> t(path.t_s.begin() + b, path.t_s.begin() + e);
@@ -263,8 +357,9 @@ void print_summary(const RunSummary& s, std::FILE* out) {
   std::fprintf(out, "completion time  %.3f s (TCP speed > %.3f m/s)\n", s.completion_time_s,
                kMotionSpeedThreshold_mps);
   if (s.beta_ok) {
-    std::fprintf(out, "beta             %.4f (R2 %.3f, N %zu) of the executed TCP path\n", s.beta,
-                 s.beta_r2, s.beta_n);
+    std::fprintf(out, "beta             %.4f (R2 %.3f, N %zu) of the executed TCP path%s\n", s.beta,
+                 s.beta_r2, s.beta_n,
+                 s.path_samples_used < s.path_samples_total ? " (its first samples)" : "");
   } else {
     std::fprintf(out, "beta             n/a (not enough motion)\n");
   }

@@ -12,7 +12,10 @@ namespace cr10::hal {
 //! Lifecycle: init() connects (may block up to its configured timeouts, may allocate);
 //! activate() enables the robot for servo streaming (blocking, outside the tick); then per tick
 //! read() and write(); deactivate() disables streaming and leaves the robot stopped.
-//! Threads: init/activate/deactivate from the main thread; read/write from the tick thread only.
+//! Threads: init/deactivate from the main thread; read/write from the tick thread only. The first
+//! activate() runs on the main thread before the loop; a re-activation during a run runs on the
+//! run loop's activation thread when activation_blocks() (app::LinkActivator: the tick keeps its
+//! period meanwhile), else inline between two ticks.
 //! A backend with I/O threads publishes feedback as a snapshot that read() copies without
 //! blocking, and hands commands to its sender through a wait-free slot.
 class RobotLink {
@@ -26,6 +29,12 @@ class RobotLink {
   //! message on failure (e.g. "Control Mode Is Not Tcp"). May be called again after a fault
   //! (the re-arm path) once the cause is gone.
   [[nodiscard]] virtual bool activate(std::string& error) = 0;
+
+  //! True when activate() may take longer than a tick (it waits on the network or on drives)
+  //! and is safe to run on another thread while read() and write() run on the tick thread; the
+  //! run loop then re-activates on a thread of its own. False (the default): activate() is quick
+  //! and touches state read() and write() use (a lockstep simulation), so it runs inline.
+  [[nodiscard]] virtual bool activation_blocks() const noexcept { return false; }
 
   //! Copies the latest feedback into `out`. Non-blocking, no allocation, no exception.
   //! `now_ns` is the tick's monotonic time [ns]; a lockstep simulation advances to it.

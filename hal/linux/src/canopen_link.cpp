@@ -892,6 +892,8 @@ bool CanopenLink::activate(std::string& error) {
   return true;
 }
 
+bool CanopenLink::activation_blocks() const noexcept { return impl_->mode == Mode::kThreaded; }
+
 void CanopenLink::deactivate() noexcept {
   Impl& m = *impl_;
   if (!m.started || !m.streaming.load(std::memory_order_acquire)) {

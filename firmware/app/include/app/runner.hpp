@@ -52,6 +52,10 @@ struct RunSummary {
   double beta = 0.0;               //!< beta of the executed TCP path
   double beta_r2 = 0.0;
   std::size_t beta_n = 0;
+  //! Executed-path samples of the run, and those kept for beta (the first kSummaryPathSamples:
+  //! the summary's memory is bounded in a run of any length; cr10-analyze reads the whole log).
+  std::uint64_t path_samples_total = 0;
+  std::uint64_t path_samples_used = 0;
   bool beta_ok = false;
   double latency_median_ns = 0.0;  //!< joystick sample receipt -> command sent
   double latency_max_ns = 0.0;
@@ -76,6 +80,12 @@ void print_summary(const RunSummary& s, std::FILE* out);
 //! Longest a controlled stop may take before the run is ended as a failure [s]; a stop takes
 //! well under a second at the CR10's limits, so this is reached only if something is broken.
 inline constexpr double kStopTimeout_s = 5.0;
+
+//! Executed-path samples the summary keeps for its beta: 2^18, 35 min at the 8 ms tick (6 MiB).
+inline constexpr std::size_t kSummaryPathSamples = std::size_t{1} << 18;
+//! Samples kept per timing figure of the summary (compute, latency) before thinning to a uniform
+//! subsample of the run (512 KiB each).
+inline constexpr std::size_t kSummaryStatSamples = std::size_t{1} << 16;
 
 //! The motion speed threshold used for completion time [m/s] (docs/evaluation.md).
 inline constexpr double kMotionSpeedThreshold_mps = 0.01;

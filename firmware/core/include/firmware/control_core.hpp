@@ -107,7 +107,8 @@ class ControlCore {
   //! Shaping mode in use.
   [[nodiscard]] control::ShapingMode mode() const noexcept { return config_.shaping.mode; }
   //! True when the operator asked to re-arm while the link is down: the caller should run
-  //! RobotLink::activate() outside the tick, then call link_reactivated().
+  //! RobotLink::activate() outside the tick (app::LinkActivator), then report the result with
+  //! link_reactivated() or link_activation_failed(). Meanwhile the core stays in FAULT.
   [[nodiscard]] bool link_activation_requested() const noexcept {
     return link_activation_requested_;
   }
@@ -115,6 +116,9 @@ class ControlCore {
     link_activation_requested_ = false;
     hold_reseed_ = true;  // the arm may have moved while the link was down
   }
+  //! The activation failed: the request is dropped, and the operator asks again by releasing
+  //! and pressing the deadman (one attempt per press, never a retry loop on a dead link).
+  void link_activation_failed() noexcept { link_activation_requested_ = false; }
   //! A stop request (SIGINT/SIGTERM, the end of the run's duration or of its input): from the
   //! next tick on the core acts as on a deadman release (controlled stop from the commanded
   //! state, within the deceleration limits, then IDLE) and arms nothing again. Latched;

@@ -91,6 +91,9 @@ class CanopenLink final : public RobotLink {
   //! bootup_timeout_s + 48 sdo_timeout_s + bootup_timeout_s + enable_timeout_s. False with a
   //! message naming the node, the joint and the step on failure.
   [[nodiscard]] bool activate(std::string& error) override;
+  //! Threaded: true (activate() waits for the I/O thread's bring-up through atomics). Lockstep:
+  //! false (activate() pumps the transport that read() also uses).
+  [[nodiscard]] bool activation_blocks() const noexcept override;
 
   //! Latest complete feedback (SI units: q from 0x6064 counts, qd from 0x606C if mapped else
   //! from successive positions, tau from 0x6077 per mille of rated torque), mode kEnable while
