@@ -15,6 +15,12 @@ target_compile_definitions(test_stop_process PRIVATE
 cr10_test(test_link_activation
   SOURCES test_link_activation.cpp
   LIBS firmware_app firmware_core firmware_config hal_host platform Threads::Threads)
+# The run summary against cr10-analyze's reading of the same log; flat memory over 10 h.
+cr10_test(test_run_summary
+  SOURCES test_run_summary.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host analysis platform)
+add_dependencies(test_run_summary cr10-teleop)
+target_compile_definitions(test_run_summary PRIVATE CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>")
 # Mode path on the whole core: fidelity, lag bound, stops, idempotence ([.figures]: the table).
 cr10_test(test_path_mode
   SOURCES test_path_mode.cpp
