@@ -1,7 +1,9 @@
 // The no-allocation proof: the whole control core on the host HAL (scripted joystick with a
 // scripted button tour, SimRobotLink, the record ring drained by try_pop) ticks N times after
 // init with
-//  - a counting global operator new and wrapped malloc / calloc / realloc (alloc_counter), and
+//  - a counting global operator new and interposed malloc / calloc / realloc (alloc_counter),
+//    counted on the tick's thread and on every thread of the process (the loop runs on one
+//    thread; test_noalloc_links.cpp adds the links' I/O threads and the logger thread), and
 //  - Eigen's EIGEN_RUNTIME_NO_MALLOC check with set_is_malloc_allowed(false), active because
 //    this test build compiles the tick's translation units without NDEBUG (see CMakeLists.txt).
 // N is CR10_NOALLOC_TICKS: 1e6 in optimized builds, fewer under sanitizers and Debug; the
@@ -162,7 +164,9 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
   const unsigned long long eigen_before = cr10::test::eigen_forbidden_allocations();
   const long faults_before = minor_faults();
   std::size_t allocations = 0;
+  std::uint64_t process_allocations = 0;
   {
+    const cr10::test::ProcessAllocationScope process_scope;
     cr10::test::AllocationScope scope;
     Eigen::internal::set_is_malloc_allowed(false);
     for (std::uint64_t k = 0; k < n; ++k) {
@@ -184,19 +188,22 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
     }
     Eigen::internal::set_is_malloc_allowed(true);
     allocations = scope.allocations();
+    process_allocations = process_scope.allocations();
   }
   const long faults_after = minor_faults();
   const unsigned long long eigen_forbidden =
       cr10::test::eigen_forbidden_allocations() - eigen_before;
 
-  WARN("no-allocation proof: " << n << " ticks, " << allocations << " heap allocations, "
-                               << eigen_forbidden << " forbidden Eigen allocations, "
-                               << (faults_after - faults_before) << " minor page faults; ticks "
+  WARN("no-allocation proof: " << n << " ticks, " << allocations << " heap allocations ("
+                               << process_allocations << " on all threads), " << eigen_forbidden
+                               << " forbidden Eigen allocations, " << (faults_after - faults_before)
+                               << " minor page faults; ticks "
                                << "IDLE " << state_ticks[0] << ", ACTIVE " << state_ticks[1]
                                << ", STOPPING " << state_ticks[2] << ", FAULT " << state_ticks[3]
                                << ", re-arms " << rearms << "; path mode moving "
                                << path_active_ticks);
   CHECK(allocations == 0U);
+  CHECK(process_allocations == 0U);
   CHECK(eigen_forbidden == 0U);
   CHECK(core.stats().ticks == n + 1);
   CHECK(core.stats().record_drops == 0U);

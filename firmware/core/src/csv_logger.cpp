@@ -53,7 +53,13 @@ const char* csv_header() noexcept {
 
 std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model) {
   std::string s;
-  s.reserve(900);
+  s.reserve(kCsvRowReserve);
+  format_csv_row(r, model, s);
+  return s;
+}
+
+void format_csv_row(const TickRecord& r, const control::Cr10Model& model, std::string& s) {
+  s.clear();
   append(s, 'f', 6, static_cast<double>(r.t_ns) * 1e-9);
   s += ',';
   append_int(s, static_cast<long long>(r.tick));
@@ -123,11 +129,12 @@ std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model)
   }
   s += ',';
   append_int(s, r.path_flags);
-  return s;
 }
 
 CsvLogger::CsvLogger(RecordRing& ring, const control::Cr10Model& model)
-    : ring_(ring), model_(model) {}
+    : ring_(ring), model_(model) {
+  line_.reserve(kCsvRowReserve);
+}
 
 CsvLogger::~CsvLogger() {
   stop();
@@ -172,9 +179,10 @@ std::size_t CsvLogger::drain() {
   TickRecord r;
   while (ring_.try_pop(r)) {
     if (file_ != nullptr && !failed_) {
-      const std::string line = format_csv_row(r, model_);
+      format_csv_row(r, model_, line_);  // into the reserved buffer: no allocation per row
+      line_ += '\n';
       errno = 0;
-      if (std::fprintf(file_, "%s\n", line.c_str()) < 0) {
+      if (std::fwrite(line_.data(), 1, line_.size(), file_) != line_.size()) {
         fail("write to");
       } else {
         ++rows_;

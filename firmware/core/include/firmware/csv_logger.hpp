@@ -2,7 +2,9 @@
 // The run log: TickRecords drained from the ring and written as CSV (docs/log-format.md).
 //
 // Not real-time code: the logger runs in its own thread (realtime runs) or between ticks
-// (lockstep runs), formats with stdio and may allocate.
+// (lockstep runs) and formats with stdio. After open() draining allocates nothing (rows are
+// formatted into one reserved buffer; tests/functional/test_noalloc_links.cpp proves it), except
+// what an observer does.
 #include <atomic>
 #include <cstdio>
 #include <functional>
@@ -20,6 +22,10 @@ namespace cr10::firmware {
 //! Formats one record as a CSV line (no newline); TCP positions are computed from the measured
 //! and the commanded joints with the model's forward kinematics (tool offset applied).
 [[nodiscard]] std::string format_csv_row(const TickRecord& r, const control::Cr10Model& model);
+//! As above, into `out` (cleared first); allocates nothing once out has kCsvRowReserve capacity.
+void format_csv_row(const TickRecord& r, const control::Cr10Model& model, std::string& out);
+//! Capacity that holds any formatted row with its newline [bytes].
+inline constexpr std::size_t kCsvRowReserve = 2048;
 
 //! Drains a RecordRing into a CSV file and/or a callback.
 class CsvLogger {
@@ -63,6 +69,7 @@ class CsvLogger {
   std::uint64_t write_errors_ = 0;
   std::string path_;
   std::string error_;
+  std::string line_;     //!< the row being written, reserved once (kCsvRowReserve)
   bool failed_ = false;  //!< a write failed: the file is given up, the ring still drained
 
   //! Records the first failure (errno) and gives the file up.
