@@ -374,28 +374,56 @@ const char* WorkspaceBox::validate() const noexcept {
   return nullptr;
 }
 
+TcpBraking tcp_braking(const Vec6& qd_radps, double tcp_speed_mps, const JointLimits& limits,
+                       double accel_cap_mps2) noexcept {
+  TcpBraking b;
+  b.accel_mps2 = accel_cap_mps2;
+  b.jerk_mps3 = 20.0 * accel_cap_mps2;
+  if (!qd_radps.allFinite() || !std::isfinite(tcp_speed_mps) || tcp_speed_mps < 1e-3) {
+    return b;
+  }
+  for (int i = 0; i < kJoints; ++i) {
+    const double r = std::abs(qd_radps(i)) / tcp_speed_mps;  // rad per metre of TCP travel
+    if (r > 1e-9) {
+      b.accel_mps2 = std::min(b.accel_mps2, limits.qdd_max_radps2(i) / r);
+      b.jerk_mps3 = std::min(b.jerk_mps3, limits.qddd_max_radps3(i) / r);
+    }
+  }
+  return b;
+}
+
 std::uint32_t limit_to_workspace(const Vec3& p_m, Vec3& v_mps, const WorkspaceBox& box,
-                                 double a_max_mps2) noexcept {
-  if (!p_m.allFinite() || !v_mps.allFinite() || box.validate() != nullptr ||
-      !std::isfinite(a_max_mps2) || !(a_max_mps2 > 0.0)) {
+                                 const TcpBraking& braking, double dt_s) noexcept {
+  const double a = braking.accel_mps2;
+  const double j = braking.jerk_mps3;
+  if (!p_m.allFinite() || !v_mps.allFinite() || box.validate() != nullptr || !std::isfinite(a) ||
+      !(a > 0.0) || !std::isfinite(j) || !(j > 0.0) || !std::isfinite(dt_s) || !(dt_s > 0.0) ||
+      dt_s > JointLimiter::kMaxDt_s) {
     v_mps.setZero();
     return kLimitInputRejected;
   }
+  // Largest speed toward a face at distance d (to its stop plane) that still stops in time:
+  // v·dt + v·2a/j + v²/(2a) + a³/j² = d, i.e. v = sqrt(c² + 2a·(d - a³/j²)) - c with
+  // c = a·(dt + 2a/j): one tick before the braking acts, then the deceleration built up at j
+  // from as much as +a (still accelerating toward the face) to -a, then braking at a; a³/j²
+  // bounds the distance of the speed overshoot during that ramp.
+  const double c = a * (dt_s + 2.0 * a / j);
+  const double ramp_m = a * a * a / (j * j);
   std::uint32_t flags = 0;
   for (int k = 0; k < 3; ++k) {
-    // Safety-critical: only the component toward a face is limited; moving back in is free.
-    if (v_mps(k) > 0.0) {
-      const double d = box.max_m(k) - box.margin_m - p_m(k);
-      const double v_max = d > 0.0 ? std::sqrt(2.0 * a_max_mps2 * d) : 0.0;
-      if (v_mps(k) > v_max) {
-        v_mps(k) = v_max;
-        flags |= kLimitWorkspace;
-      }
-    } else if (v_mps(k) < 0.0) {
-      const double d = p_m(k) - (box.min_m(k) + box.margin_m);
-      const double v_max = d > 0.0 ? std::sqrt(2.0 * a_max_mps2 * d) : 0.0;
-      if (v_mps(k) < -v_max) {
-        v_mps(k) = -v_max;
+    for (const double sign : {1.0, -1.0}) {
+      // Distance to the stop plane of the face in direction `sign` (negative: beyond it).
+      const double d = sign > 0.0 ? box.max_m(k) - box.margin_m - p_m(k)
+                                  : p_m(k) - (box.min_m(k) + box.margin_m);
+      const double toward = sign * v_mps(k);  // speed toward that face [m/s]
+      // Safety-critical: beyond the plane, at least the pull-back into the box; inside it,
+      // the speed toward the face limited to what can still stop; moving back in is free.
+      const double v_max =
+          d > ramp_m ? std::sqrt(c * c + 2.0 * a * (d - ramp_m)) - c
+          : d > 0.0  ? 0.0
+                     : -std::min(kWorkspacePullBack_per_s * (-d), kWorkspacePullBackMax_mps);
+      if (toward > v_max) {
+        v_mps(k) = sign * v_max;
         flags |= kLimitWorkspace;
       }
     }

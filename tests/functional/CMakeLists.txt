@@ -6,6 +6,11 @@ cr10_test(test_core
 cr10_test(test_stop_rearm
   SOURCES test_stop_rearm.cpp
   LIBS firmware_app firmware_core firmware_config hal_host platform)
+# Every fault cause provoked alone from motion: detection tick, controlled stop, re-arm; the
+# workspace box in the running loop.
+cr10_test(test_fault_causes
+  SOURCES test_fault_causes.cpp
+  LIBS firmware_core firmware_config hal_host platform)
 # The same as processes: signals, --duration, log errors, cr10-sim on loopback.
 cr10_test(test_stop_process SOURCES test_stop_process.cpp LIBS Threads::Threads)
 add_dependencies(test_stop_process cr10-teleop cr10-sim)

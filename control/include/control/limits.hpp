@@ -109,14 +109,41 @@ class JointLimiter {
   bool has_prev_target_ = false;
 };
 
-//! Workspace box on a Cartesian velocity command, applied before IK. For each axis, the velocity
-//! component toward a face is limited to sqrt(2·a_max·max(d - margin, 0)), d the distance of p to
-//! that face, so the TCP brakes to a stop margin_m inside the face; the component back into the
-//! box is never limited. A non-finite p or v, an invalid box or a_max <= 0 zeroes v and returns
-//! kLimitInputRejected. @param p_m commanded TCP position, base frame [m]; @param v_mps TCP
-//! velocity, modified in place [m/s]; @param a_max_mps2 braking deceleration [m/s²].
-//! @return LimitFlag mask (kLimitWorkspace if v was changed). RT-safe.
+//! The TCP braking the joints can deliver along the current motion.
+struct TcpBraking {
+  double accel_mps2 = 1.0;  //!< TCP deceleration [m/s²]
+  double jerk_mps3 = 1e3;   //!< rate at which that deceleration can be built up [m/s³]
+};
+
+//! Braking of the TCP that keeps every joint within its acceleration and jerk limits when the
+//! motion brakes along its current direction: with the joint rates per unit TCP speed r_i =
+//! |q̇_i| / v of the commanded motion, a = min(a_cap, min_i q̈_max,i / r_i) and j = min_i
+//! q⃛_max,i / r_i. Near full reach a joint turns fast per metre and the TCP can brake far less
+//! than a_cap (the CR10's J3 at 1 m: about 0.65 m/s² of the 1 m/s² asked). Without motion
+//! (v < 1 mm/s or every r_i tiny) the rates are unknown: a_cap and a jerk of 20·a_cap.
+//! Guards: divisions only by r_i > 1e-9 rad/m and v >= 1e-3 m/s. RT-safe.
+[[nodiscard]] TcpBraking tcp_braking(const Vec6& qd_radps, double tcp_speed_mps,
+                                     const JointLimits& limits, double accel_cap_mps2) noexcept;
+
+//! Workspace box on a Cartesian velocity command, applied before IK. For each axis and face, the
+//! velocity component toward the face is limited so that, braking at `braking` (deceleration a,
+//! built up at jerk j) after the current tick, the TCP stops at the face's stop plane margin_m
+//! inside it: v·dt + v·2a/j + v²/(2a) + a³/j² <= d, d the distance to that plane (one tick, the
+//! ramp of the deceleration from +a to -a at j, the braking, and a bound on the speed overshoot
+//! during the ramp; tested against a jerk-limited follower). The component back into the box is
+//! never limited. A commanded TCP found beyond a stop plane (an overshoot, e.g. an IK residual) is
+//! pulled back in at kWorkspacePullBack_per_s × its excess, at most kWorkspacePullBackMax_mps,
+//! whatever is commanded toward that face. A non-finite p or v, an invalid box, a or j <= 0 or
+//! dt outside (0, 0.1] zeroes v and returns kLimitInputRejected.
+//! @param p_m commanded TCP position, base frame [m]; @param v_mps TCP velocity, modified in
+//! place [m/s]; @param dt_s tick period [s]. @return LimitFlag mask (kLimitWorkspace if v was
+//! changed). RT-safe.
 [[nodiscard]] std::uint32_t limit_to_workspace(const Vec3& p_m, Vec3& v_mps,
-                                               const WorkspaceBox& box, double a_max_mps2) noexcept;
+                                               const WorkspaceBox& box, const TcpBraking& braking,
+                                               double dt_s) noexcept;
+
+//! Gain of the pull-back from beyond a workspace stop plane [1/s], and its speed cap [m/s].
+inline constexpr double kWorkspacePullBack_per_s = 2.0;
+inline constexpr double kWorkspacePullBackMax_mps = 0.02;
 
 }  // namespace cr10::control

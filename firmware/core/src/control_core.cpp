@@ -376,8 +376,10 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       // A release counts only when seen on a working device: a joystick that drops out and
       // comes back with the deadman held has not been released.
       released_since_fault_ = released_since_fault_ || (joy_ok && !deadman);
-      // Re-arm: the operator released the deadman and pressed it again, the arm is stopped.
-      if (released_since_fault_ && deadman_pressed && limiter_.stopped() && !stop_requested_) {
+      // Re-arm: the operator released the deadman and pressed it again, the arm is stopped, and
+      // the stop button is no longer held (its cause is an edge, but a held stop is not cleared).
+      if (released_since_fault_ && deadman_pressed && limiter_.stopped() && !stop_requested_ &&
+          (buttons & hal::kButtonStop) == 0U) {
         if (cause == 0U && fb_ok && !still) {
           events |= kEventRearmRefused;  // the arm moves or is off its hold: press again
         } else if (cause == 0U && fb_ok) {
@@ -385,7 +387,11 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           state_ = CoreState::kIdle;
           reseed_from(q_meas);
           events |= kEventHoldReseeded;
-        } else if ((cause & kFaultLink) != 0U || fb_status == hal::DeviceStatus::kNotReady) {
+        } else if ((cause & (kFaultLink | kFaultRobot)) != 0U ||
+                   fb_status == hal::DeviceStatus::kNotReady) {
+          // A lost link, an alarm or a robot that left the enabled state: only an activation
+          // (reconnect, ClearError(), EnableRobot()) can clear it. The operator's release and
+          // press is the deliberate request; the link refuses while the cause persists.
           link_activation_requested_ = true;
         }
       }
@@ -471,8 +477,14 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   if (state_ == CoreState::kActive) {
     // pose_cmd and jac were computed in stage 3 (ACTIVE is decided before it).
     control::Vec3 v_task(vx_mps, vy_mps, 0.0);
+    // The box brakes with what the joints can deliver along the current motion (near full reach
+    // far less than tcp_accel_max_mps2), and pulls an overshoot back in.
+    const control::Vec6& qd_now = limiter_.qd_cmd_radps();
+    const double v_now_mps = (jac.topRows<3>() * qd_now).norm();
+    const control::TcpBraking braking =
+        control::tcp_braking(qd_now, v_now_mps, model_.limits, config_.tcp_accel_max_mps2);
     limit_flags |= control::limit_to_workspace(pose_cmd.translation(), v_task, config_.workspace,
-                                               config_.tcp_accel_max_mps2);
+                                               braking, dt_s);
     vx_mps = v_task.x();
     vy_mps = v_task.y();
     twist = control::planar_task_twist(pose_cmd, hold_pose_, vx_mps, vy_mps, config_.task);

@@ -361,7 +361,11 @@ TEST_CASE("FK, Jacobian, DLS, planar task and limits allocate nothing per tick",
     Mat6 j;
     cr10::control::tcp_pose_and_jacobian(model, lim.q_cmd_rad(), pose, j);
     Vec3 v(0.1 * std::cos(k * 0.01), 0.1 * std::sin(k * 0.01), 0.0);
-    flags |= cr10::control::limit_to_workspace(pose.translation(), v, box, 1.0);
+    flags |= cr10::control::limit_to_workspace(
+        pose.translation(), v, box,
+        cr10::control::tcp_braking(lim.qd_cmd_radps(), (j.topRows<3>() * lim.qd_cmd_radps()).norm(),
+                                   model.limits, 1.0),
+        kDt);
     const Vec6 twist = planar_task_twist(pose, hold, v(0), v(1), PlanarTaskParams{});
     const DlsResult r =
         k % 2 == 0 ? solver.solve(j, twist, DlsParams{}) : dls_adaptive(j, twist, DlsParams{});

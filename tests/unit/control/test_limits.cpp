@@ -18,7 +18,11 @@ using cr10::control::kLimitInputRejected;
 using cr10::control::kLimitJointSpeed;
 using cr10::control::kLimitPosition;
 using cr10::control::kLimitWorkspace;
+using cr10::control::kWorkspacePullBack_per_s;
+using cr10::control::kWorkspacePullBackMax_mps;
 using cr10::control::limit_to_workspace;
+using cr10::control::tcp_braking;
+using cr10::control::TcpBraking;
 using cr10::control::Vec3;
 using cr10::control::Vec6;
 using cr10::control::WorkspaceBox;
@@ -302,50 +306,124 @@ TEST_CASE("workspace box: pushing out near a face is removed, moving back in is 
   box.max_m = Vec3(1.0, 0.6, 1.2);
   box.margin_m = 0.02;
   REQUIRE(box.validate() == nullptr);
-  constexpr double kA = 1.0;
+  const TcpBraking brake{1.0, 1e6};
 
   // Well inside: untouched.
   Vec3 v(0.2, -0.1, 0.05);
-  CHECK(limit_to_workspace(Vec3(0.6, 0.0, 0.6), v, box, kA) == 0U);
+  CHECK(limit_to_workspace(Vec3(0.6, 0.0, 0.6), v, box, brake, kDt) == 0U);
   CHECK(v == Vec3(0.2, -0.1, 0.05));
 
-  // At the +x face (inside the margin): outward x removed, y kept, inward allowed.
+  // Beyond the +x stop plane (0.98) by 10 mm: outward x replaced by the pull-back
+  // min(2/s * 0.01 m, 0.02 m/s) inward, y kept; a faster motion back in is kept.
   v = Vec3(0.3, 0.1, 0.0);
-  CHECK(limit_to_workspace(Vec3(0.99, 0.0, 0.6), v, box, kA) == kLimitWorkspace);
-  CHECK(v.x() == 0.0);
+  CHECK(limit_to_workspace(Vec3(0.99, 0.0, 0.6), v, box, brake, kDt) == kLimitWorkspace);
+  CHECK(v.x() == Approx(-std::min(kWorkspacePullBack_per_s * 0.01, kWorkspacePullBackMax_mps)));
   CHECK(v.y() == 0.1);
   v = Vec3(-0.3, 0.0, 0.0);
-  CHECK(limit_to_workspace(Vec3(0.99, 0.0, 0.6), v, box, kA) == 0U);
+  CHECK(limit_to_workspace(Vec3(0.99, 0.0, 0.6), v, box, brake, kDt) == 0U);
   CHECK(v.x() == -0.3);
-  // Outside the box entirely (e.g. started there): only motion back in.
+  // Outside the box entirely (e.g. started there): back in at the capped pull-back speed.
   v = Vec3(0.1, -0.1, 0.1);
-  (void)limit_to_workspace(Vec3(1.1, -0.7, 0.6), v, box, kA);
-  CHECK(v.x() == 0.0);
-  CHECK(v.y() == 0.0);
+  (void)limit_to_workspace(Vec3(1.1, -0.7, 0.6), v, box, brake, kDt);
+  CHECK(v.x() == Approx(-kWorkspacePullBackMax_mps));
+  CHECK(v.y() == Approx(kWorkspacePullBackMax_mps));
   CHECK(v.z() == 0.1);
-
-  // Driving at a face: brakes within a_max and stops inside it.
-  Vec3 p(0.5, 0.0, 0.6);
-  double v_prev = 0.25;
-  for (int k = 0; k < 2000; ++k) {
-    Vec3 cmd(0.25, 0.0, 0.0);
-    (void)limit_to_workspace(p, cmd, box, kA);
-    CHECK(v_prev - cmd.x() <= kA * kDt * 2.0 + 1e-12);
-    p += cmd * kDt;
-    v_prev = cmd.x();
-    CHECK(p.x() <= box.max_m.x());
-  }
-  CHECK(p.x() > box.max_m.x() - box.margin_m - 1e-3);
-  CHECK(v_prev < 0.01);
+  // Inside, approaching: the closed form v = sqrt(c^2 + 2 a d) - c, c = a (dt + a / 2j).
+  const TcpBraking slow{0.65, 6.5};
+  v = Vec3(1.0, 0.0, 0.0);
+  const double d = 0.98 - 0.9;
+  const double aa = slow.accel_mps2;
+  const double jj = slow.jerk_mps3;
+  const double c = aa * (kDt + 2.0 * aa / jj);
+  const double ramp = aa * aa * aa / (jj * jj);
+  CHECK(limit_to_workspace(Vec3(0.9, 0.0, 0.6), v, box, slow, kDt) == kLimitWorkspace);
+  CHECK(v.x() == Approx(std::sqrt(c * c + 2.0 * aa * (d - ramp)) - c).epsilon(1e-12));
+  // Closer than the ramp distance: nothing toward the face.
+  v = Vec3(1.0, 0.0, 0.0);
+  CHECK(limit_to_workspace(Vec3(0.98 - 0.5 * ramp, 0.0, 0.6), v, box, slow, kDt) ==
+        kLimitWorkspace);
+  CHECK(v.x() == 0.0);
 
   // Invalid input.
+  const Vec3 p(0.5, 0.0, 0.6);
   v = Vec3(kNan, 0.0, 0.0);
-  CHECK(limit_to_workspace(p, v, box, kA) == kLimitInputRejected);
+  CHECK(limit_to_workspace(p, v, box, brake, kDt) == kLimitInputRejected);
   CHECK(v.isZero());
-  v = Vec3(0.1, 0.0, 0.0);
-  CHECK(limit_to_workspace(p, v, box, 0.0) == kLimitInputRejected);
+  for (const TcpBraking bad : {TcpBraking{0.0, 1.0}, TcpBraking{1.0, 0.0}, TcpBraking{kNan, 1.0}}) {
+    v = Vec3(0.1, 0.0, 0.0);
+    CHECK(limit_to_workspace(p, v, box, bad, kDt) == kLimitInputRejected);
+    CHECK(v.isZero());
+  }
+  for (const double dt : {0.0, -kDt, 0.2, kNan}) {
+    v = Vec3(0.1, 0.0, 0.0);
+    CHECK(limit_to_workspace(p, v, box, brake, dt) == kLimitInputRejected);
+  }
   box.margin_m = 0.7;
   CHECK(box.validate() != nullptr);
+}
+
+TEST_CASE("workspace box: a follower that brakes at a and builds it up at j never passes the plane",
+          "[limits][workspace][property]") {
+  // A 1-D stand-in for the joints behind the box: its speed follows the limited command with at
+  // most a of deceleration, reached at most at j (the capability tcp_braking reports), one tick
+  // late (the command acts on the next integration). Seeded starts, speeds and capabilities.
+  WorkspaceBox box;
+  box.min_m = Vec3(-1.1, -1.1, -0.5);
+  box.max_m = Vec3(1.1, 1.1, 1.5);
+  box.margin_m = 0.02;
+  const double plane = box.max_m.x() - box.margin_m;
+  std::mt19937_64 rng(0xB0C5ULL);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  double worst = -1.0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    // j >= 10 a: tcp_braking's j over its a is at least the smallest joint jerk-to-acceleration
+    // ratio (20 / 2 = 10 /s for the CR10's teleoperation limits).
+    const double a = 0.2 + 1.8 * u01(rng);
+    const TcpBraking b{a, a * (10.0 + 30.0 * u01(rng))};
+    double v = 0.05 + 0.45 * u01(rng);  // cruising toward the face
+    // A start from which a stop is possible at all: beyond the braking distance of the law.
+    const double reach = v * kDt + v * 2.0 * b.accel_mps2 / b.jerk_mps3 +
+                         v * v / (2.0 * b.accel_mps2) +
+                         std::pow(b.accel_mps2, 3) / (b.jerk_mps3 * b.jerk_mps3);
+    double x = plane - reach - 0.01 - 0.5 * u01(rng);
+    double acc = 0.0;
+    for (int k = 0; k < 3000; ++k) {
+      Vec3 cmd(0.5, 0.0, 0.0);  // the operator pushes on
+      (void)limit_to_workspace(Vec3(x, 0.0, 0.6), cmd, box, b, kDt);
+      // The follower: acceleration toward the command, within a and its rate within j.
+      const double acc_want = std::clamp((cmd.x() - v) / kDt, -b.accel_mps2, b.accel_mps2);
+      acc = std::clamp(acc_want, acc - b.jerk_mps3 * kDt, acc + b.jerk_mps3 * kDt);
+      if ((cmd.x() - v) * acc < 0.0 && std::abs(cmd.x() - v) < std::abs(acc) * kDt) {
+        acc = (cmd.x() - v) / kDt;  // reaches the command within the tick
+      }
+      v += acc * kDt;
+      x += v * kDt;
+      worst = std::max(worst, x - plane);
+    }
+    // It does get to the face: it stops where the law allows nothing more (d <= a³/j²).
+    CHECK(x > plane - std::pow(b.accel_mps2, 3) / (b.jerk_mps3 * b.jerk_mps3) - 1e-3);
+  }
+  INFO("worst excursion past the stop plane " << worst << " m");
+  CHECK(worst <= 1e-9);
+}
+
+TEST_CASE("tcp_braking: the joint limits over the joint rates per metre, capped", "[limits]") {
+  const JointLimits l = test_limits();
+  // 0.5 m/s of TCP speed from J2 at 0.5 rad/s and J3 at 1 rad/s: r = (0, 1, 2, 0, 0, 0) rad/m.
+  Vec6 qd;
+  qd << 0.0, 0.5, 1.0, 0.0, 0.0, 0.0;
+  TcpBraking b = tcp_braking(qd, 0.5, l, 10.0);
+  CHECK(b.accel_mps2 == Approx(std::min(l.qdd_max_radps2(1) / 1.0, l.qdd_max_radps2(2) / 2.0)));
+  CHECK(b.jerk_mps3 == Approx(std::min(l.qddd_max_radps3(1) / 1.0, l.qddd_max_radps3(2) / 2.0)));
+  // The cap wins when the joints could brake harder.
+  b = tcp_braking(qd, 0.5, l, 0.5);
+  CHECK(b.accel_mps2 == 0.5);
+  // No motion, or a non-finite rate: the cap and 20x the cap for the jerk.
+  for (const double v : {0.0, 1e-4, kNan}) {
+    b = tcp_braking(qd, v, l, 0.8);
+    CHECK(b.accel_mps2 == 0.8);
+    CHECK(b.jerk_mps3 == Approx(16.0));
+  }
 }
 
 namespace {
