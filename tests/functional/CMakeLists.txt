@@ -79,6 +79,21 @@ cr10_test(test_noalloc
 target_compile_definitions(test_noalloc PRIVATE EIGEN_RUNTIME_NO_MALLOC
                            CR10_NOALLOC_TICKS=${CR10_NOALLOC_TICKS})
 target_compile_options(test_noalloc PRIVATE ${noalloc_flags})
+# The no-allocation proof across the data path (docs/performance.md): core + real link + the CSV
+# logger thread, counted on every thread; CanopenLink with the drives in a child process, and
+# DobotTcpLink against cr10-sim as a process (ports 39550-39552).
+if(CR10_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
+  set(CR10_NOALLOC_LINK_TICKS_DEFAULT 20000)
+else()
+  set(CR10_NOALLOC_LINK_TICKS_DEFAULT 100000)
+endif()
+cr10_test(test_noalloc_links
+  SOURCES test_noalloc_links.cpp
+  LIBS firmware_core firmware_config hal_linux hal_host hal_codec platform alloc_counter
+       Threads::Threads)
+add_dependencies(test_noalloc_links cr10-sim)
+target_compile_definitions(test_noalloc_links PRIVATE CR10_SIM_BIN="$<TARGET_FILE:cr10-sim>"
+                           CR10_NOALLOC_LINK_TICKS=${CR10_NOALLOC_LINK_TICKS_DEFAULT})
 # SocketCAN on a vcan interface ([vcan], hidden from discovery): its own CTest entry reports
 # skipped where kernel CAN or the interface is missing.
 cr10_test(test_canopen_vcan
@@ -120,3 +135,8 @@ cr10_test(test_ranges_no_gain_clamp
   LIBS firmware_app firmware_core firmware_config hal_host platform alloc_counter)
 target_compile_definitions(test_ranges_no_gain_clamp PRIVATE CR10_TEST_NO_GAIN_CLAMP
                            CR10_RANGES_TICKS=${CR10_RANGES_TICKS})
+# Soak (label soak, about 2 minutes of real time): cr10-teleop against cr10-sim --chaos on
+# loopback ports 39510-39512, every tick of the log checked (tools/soak.sh, docs/soak.md).
+add_test(NAME soak COMMAND ${PROJECT_SOURCE_DIR}/tools/soak.sh --duration 120 --seed 1 --rate 6
+         --port 39510 --bin ${CMAKE_BINARY_DIR}/bin --out ${CMAKE_CURRENT_BINARY_DIR}/soak)
+set_tests_properties(soak PROPERTIES LABELS soak TIMEOUT 300 RUN_SERIAL TRUE)

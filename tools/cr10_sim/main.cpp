@@ -1,16 +1,20 @@
 // cr10-sim: a loopback Dobot CR10 controller (V3 or V4 TCP/IP protocol) with fault injection.
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <memory>
 #include <numbers>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "control/cr10_model.hpp"
+#include "hal_codec/dobot_frame.hpp"
 #include "hal_host/cr10_plant.hpp"
 #include "hal_host/dobot_controller_sim.hpp"
 
@@ -40,6 +44,95 @@ class Cr10PlantAdapter final : public cr10::hal::SimPlant {
   cr10::hal::Cr10Plant plant_;
 };
 
+// A seeded random fault schedule on the simulator's injection hooks: faults arrive as a Poisson
+// process of `rate_per_min`, the kind uniformly among kChaosKinds, each with seeded parameters.
+// The schedule (times, kinds, parameters) is a function of the seed alone; it runs on the real
+// clock. Every injected fault is printed to stderr with its time, one line each.
+class ChaosSchedule {
+ public:
+  static constexpr const char* kKinds[] = {"drop",          "misalign",    "corrupt",
+                                           "truncate",      "stall",       "alarm",
+                                           "refuse-enable", "garbage-ack", "missing-ack"};
+  static constexpr std::size_t kKindCount = sizeof(kKinds) / sizeof(kKinds[0]);
+
+  ChaosSchedule(std::uint64_t seed, double rate_per_min, double start_s)
+      : rng_(seed), gap_(rate_per_min / 60.0), next_s_(start_s) {
+    next_s_ += gap_(rng_);
+  }
+
+  // Injects every fault due at `t_s` [s since start] and ends stalls and refusals that are over.
+  void step(cr10::hal::DobotControllerSim& sim, double t_s) {
+    if (stall_until_s_ >= 0.0 && t_s >= stall_until_s_) {
+      sim.set_feedback_paused(false);
+      stall_until_s_ = -1.0;
+    }
+    if (refuse_until_s_ >= 0.0 && t_s >= refuse_until_s_) {
+      sim.set_enable_behaviour(cr10::hal::SimEnableBehaviour::kNormal);
+      refuse_until_s_ = -1.0;
+    }
+    while (t_s >= next_s_) {
+      inject(sim, t_s);
+      next_s_ += gap_(rng_);
+    }
+  }
+
+  [[nodiscard]] const std::array<std::uint64_t, kKindCount>& counts() const { return counts_; }
+
+ private:
+  void inject(cr10::hal::DobotControllerSim& sim, double t_s) {
+    std::uniform_int_distribution<std::size_t> pick(0, kKindCount - 1);
+    const std::size_t k = pick(rng_);
+    const std::string kind = kKinds[k];
+    char detail[96] = "";
+    auto uniform = [this](double lo, double hi) {
+      return std::uniform_real_distribution<double>(lo, hi)(rng_);
+    };
+    auto integer = [this](std::size_t lo, std::size_t hi) {
+      return std::uniform_int_distribution<std::size_t>(lo, hi)(rng_);
+    };
+    if (kind == "drop") {
+      sim.drop_connections();
+    } else if (kind == "misalign") {
+      const std::size_t n = integer(1, 2000);
+      sim.inject_misalign(n);
+      std::snprintf(detail, sizeof(detail), " %zu bytes", n);
+    } else if (kind == "corrupt") {
+      sim.inject_corrupt_frame();
+    } else if (kind == "truncate") {
+      const std::size_t keep = integer(1, cr10::hal::dobot::kFrameSize - 1);
+      const std::size_t count = integer(1, 3);
+      sim.inject_truncated_frames(keep, count);
+      std::snprintf(detail, sizeof(detail), " %zu frames to %zu bytes", count, keep);
+    } else if (kind == "stall") {
+      const double d = uniform(0.02, 0.5);
+      sim.set_feedback_paused(true);
+      stall_until_s_ = std::max(stall_until_s_, t_s + d);
+      std::snprintf(detail, sizeof(detail), " %.3f s", d);
+    } else if (kind == "alarm") {
+      sim.raise_alarm(22);
+    } else if (kind == "refuse-enable") {
+      const double d = uniform(0.5, 3.0);
+      sim.set_enable_behaviour(cr10::hal::SimEnableBehaviour::kReject);
+      refuse_until_s_ = std::max(refuse_until_s_, t_s + d);
+      std::snprintf(detail, sizeof(detail), " for %.3f s", d);
+    } else if (kind == "garbage-ack") {
+      sim.inject_garbage_acks(1);
+    } else {
+      sim.inject_missing_acks(1);
+    }
+    ++counts_[k];
+    std::fprintf(stderr, "cr10-sim: chaos t=%.3f s %s%s\n", t_s, kind.c_str(), detail);
+    std::fflush(stderr);
+  }
+
+  std::mt19937_64 rng_;
+  std::exponential_distribution<double> gap_;
+  double next_s_;
+  double stall_until_s_ = -1.0;
+  double refuse_until_s_ = -1.0;
+  std::array<std::uint64_t, kKindCount> counts_{};
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -55,6 +148,9 @@ int main(int argc, char** argv) {
   double status_every_s = 0.0;
   bool refuse_enable = false;
   bool ignore_enable = false;
+  std::uint64_t chaos_seed = 0;
+  double chaos_rate_per_min = 6.0;
+  double chaos_start_s = 2.0;
 
   app.add_option("--dialect", dialect, "protocol dialect: v3 (CR) or v4 (CR A)")
       ->check(CLI::IsMember({"v3", "v4"}, CLI::ignore_case))
@@ -115,6 +211,26 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 1000000));
   faults->add_flag("--start-mid-frame", cfg.start_mid_frame,
                    "a new feedback client first gets the tail of a frame");
+  faults
+      ->add_option("--truncate-every", cfg.truncate_every_n_frames,
+                   "send only the first --truncate-to bytes of every Nth frame")
+      ->check(CLI::Range(0, 1000000));
+  faults
+      ->add_option("--truncate-to", cfg.truncate_keep_bytes,
+                   "bytes of a truncated frame that are sent")
+      ->check(CLI::Range(1, 1439))
+      ->capture_default_str();
+  auto* chaos_opt =
+      faults->add_option("--chaos", chaos_seed,
+                         "seeded random fault schedule: drops, misaligned, corrupt and truncated "
+                         "frames, feedback stalls, alarms, enable refusals, garbage and missing "
+                         "ServoJ replies; each fault is printed to stderr with its time");
+  faults->add_option("--chaos-rate", chaos_rate_per_min, "mean faults per minute of --chaos")
+      ->check(CLI::Range(0.01, 600.0))
+      ->capture_default_str();
+  faults->add_option("--chaos-start", chaos_start_s, "first --chaos fault not before S seconds")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -170,14 +286,23 @@ int main(int argc, char** argv) {
   std::printf(", feedback %d (every %.3f s)\n", sim.feedback_port(), cfg.feedback_period_s);
   std::fflush(stdout);
 
+  std::unique_ptr<ChaosSchedule> chaos;
+  if (chaos_opt->count() > 0) {
+    chaos = std::make_unique<ChaosSchedule>(chaos_seed, chaos_rate_per_min, chaos_start_s);
+    std::fprintf(stderr, "cr10-sim: chaos seed %llu, %.2f faults/min from t=%.1f s\n",
+                 static_cast<unsigned long long>(chaos_seed), chaos_rate_per_min, chaos_start_s);
+  }
   const auto t0 = std::chrono::steady_clock::now();
   auto next_status = t0;
   while (!g_stop.load()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const auto now = std::chrono::steady_clock::now();
     const double elapsed = std::chrono::duration<double>(now - t0).count();
     if (duration_s > 0.0 && elapsed >= duration_s) {
       break;
+    }
+    if (chaos) {
+      chaos->step(sim, elapsed);
     }
     if (status_every_s > 0.0 && now >= next_status) {
       const cr10::hal::SimStats s = sim.stats();
@@ -190,6 +315,14 @@ int main(int argc, char** argv) {
       next_status = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(status_every_s));
     }
+  }
+  if (chaos) {
+    std::fprintf(stderr, "cr10-sim: chaos injected");
+    for (std::size_t k = 0; k < ChaosSchedule::kKindCount; ++k) {
+      std::fprintf(stderr, " %s=%llu", ChaosSchedule::kKinds[k],
+                   static_cast<unsigned long long>(chaos->counts()[k]));
+    }
+    std::fprintf(stderr, "\n");
   }
   sim.stop();
   return 0;

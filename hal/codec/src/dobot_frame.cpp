@@ -164,10 +164,31 @@ int marker_byte(std::size_t pos) noexcept {
 
 // True if bytes [start, start + n) are consistent with the start of a frame.
 bool could_start_frame(const std::uint8_t* start, std::size_t n) noexcept {
-  const std::size_t check = std::min(n, offset::kTestValue + 8);
+  const std::size_t check = std::min(n, kFrameMarkerSpan);
   for (std::size_t i = 0; i < check; ++i) {
     const int want = marker_byte(i);
     if (want >= 0 && start[i] != static_cast<std::uint8_t>(want)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// True if bytes [start, start + n) may be the start of a frame inside a candidate frame: the
+// MessageSize bytes match and at most kInnerTestValueSlack of the TestValue bytes present differ.
+// The slack makes a following frame with a damaged TestValue still mark the candidate as cut
+// short (the two would otherwise be joined); a chance match of MessageSize plus six TestValue
+// bytes in real data is about 2^-64 per position.
+constexpr int kInnerTestValueSlack = 2;
+bool could_start_inner_frame(const std::uint8_t* start, std::size_t n) noexcept {
+  const std::size_t check = std::min(n, kFrameMarkerSpan);
+  int mismatches = 0;
+  for (std::size_t i = 0; i < check; ++i) {
+    const int want = marker_byte(i);
+    if (want < 0 || start[i] == static_cast<std::uint8_t>(want)) {
+      continue;
+    }
+    if (i < 2 || ++mismatches > kInnerTestValueSlack) {
       return false;
     }
   }
@@ -194,6 +215,15 @@ void encode_frame(const FeedbackFrame& frame, std::uint8_t* bytes) noexcept {
   visit_fields(frame, Encoder{bytes});
 }
 
+void FrameResync::drop_front(std::size_t n) noexcept {
+  n = std::min(n, len_);
+  dropped_ += n;
+  if (n < len_) {
+    std::memmove(buf_.data(), buf_.data() + n, len_ - n);
+  }
+  len_ -= n;
+}
+
 void FrameResync::realign() noexcept {
   if (aligned_) {
     ++resyncs_;
@@ -203,21 +233,19 @@ void FrameResync::realign() noexcept {
   while (i < len_ && !could_start_frame(buf_.data() + i, len_ - i)) {
     ++i;
   }
-  dropped_ += i;
-  if (i < len_) {
-    std::memmove(buf_.data(), buf_.data() + i, len_ - i);
-  }
-  len_ -= std::min(i, len_);
+  drop_front(i);
 }
 
 bool FrameResync::feed(const std::uint8_t*& p, const std::uint8_t* end,
                        const std::uint8_t*& frame) noexcept {
   if (emitted_) {
-    len_ = 0;
+    // The bytes after the frame handed out last (at most kFrameMarkerSpan) start the next one.
+    len_ -= kFrameSize;
+    std::memmove(buf_.data(), buf_.data() + kFrameSize, len_);
     emitted_ = false;
   }
-  while (p < end) {
-    const std::size_t n = std::min(kFrameSize - len_, static_cast<std::size_t>(end - p));
+  for (;;) {
+    const std::size_t n = std::min(buf_.size() - len_, static_cast<std::size_t>(end - p));
     std::memcpy(buf_.data() + len_, p, n);
     p += n;
     len_ += n;
@@ -225,15 +253,40 @@ bool FrameResync::feed(const std::uint8_t*& p, const std::uint8_t* end,
       realign();
       continue;
     }
-    if (len_ == kFrameSize) {
-      emitted_ = true;
-      aligned_ = true;
-      ++frames_;
-      frame = buf_.data();
-      return true;
+    if (len_ < kFrameSize) {
+      if (p == end) {
+        return false;
+      }
+      continue;
     }
+    // A frame start inside the candidate means the candidate was cut short on the wire: its
+    // head belongs to one frame, the rest to the next. Proven once the inner start's whole
+    // marker span is in the buffer; undecided (wait for more bytes) before that.
+    std::size_t inner = 1;
+    while (inner < kFrameSize && !could_start_inner_frame(buf_.data() + inner, len_ - inner)) {
+      ++inner;
+    }
+    if (inner < kFrameSize) {
+      if (len_ - inner >= kFrameMarkerSpan) {
+        ++truncated_;
+        if (aligned_) {
+          ++resyncs_;
+        }
+        aligned_ = true;  // the inner start is a proven frame start
+        drop_front(inner);
+        continue;
+      }
+      if (p == end) {
+        return false;
+      }
+      continue;
+    }
+    emitted_ = true;
+    aligned_ = true;
+    ++frames_;
+    frame = buf_.data();
+    return true;
   }
-  return false;
 }
 
 void FrameResync::reset() noexcept {

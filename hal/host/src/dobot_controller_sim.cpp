@@ -228,6 +228,10 @@ struct DobotControllerSim::Impl {
   bool feedback_paused = false;
   std::size_t misalign_pending = 0;
   bool corrupt_pending = false;
+  std::size_t truncate_pending = 0;  // frames still to cut
+  std::size_t truncate_keep = 1000;
+  std::size_t garbage_acks_pending = 0;
+  std::size_t missing_acks_pending = 0;
   std::uint64_t command_id = 0;
   std::uint64_t frame_count = 0;
   JointArray q_target{};
@@ -537,13 +541,36 @@ struct DobotControllerSim::Impl {
     } else {
       const std::uint64_t rejected_before = stats.servoj_accepted;
       answer = handle(req, c.port, now);
-      if (dobot::iequals(req.name, "ServoJ") && stats.servoj_accepted == rejected_before) {
-        ++stats.servoj_rejected;
+      if (dobot::iequals(req.name, "ServoJ")) {
+        if (stats.servoj_accepted == rejected_before) {
+          ++stats.servoj_rejected;
+        } else if (garbage_acks_pending > 0) {
+          --garbage_acks_pending;
+          ++stats.acks_garbled;
+          answer = garbage_reply();
+        } else if (missing_acks_pending > 0 && v4()) {
+          --missing_acks_pending;
+          ++stats.acks_dropped;
+          answer.clear();
+        }
       }
     }
     if (!answer.empty()) {
       send_to(c.fd, answer, now);
     }
+  }
+
+  // Bytes no reply can start with (0xFF is no digit), ended by ';' so a framer delivers them.
+  std::string garbage_reply() {
+    std::uniform_int_distribution<int> len(4, 40);
+    std::uniform_int_distribution<int> byte(0, 255);
+    std::string g(1, static_cast<char>(0xFF));
+    for (int i = len(rng); i > 0; --i) {
+      const int b = byte(rng);
+      g.push_back(static_cast<char>(b == ';' ? '?' : b));
+    }
+    g.push_back(';');
+    return g;
   }
 
   void read_client(Client& c, std::int64_t now) {
@@ -713,7 +740,18 @@ struct DobotControllerSim::Impl {
       }
       misalign_pending = 0;
     }
-    const std::string_view frame(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    std::size_t frame_len = bytes.size();
+    if (cfg.truncate_every_n_frames > 0 &&
+        frame_count % static_cast<std::uint64_t>(cfg.truncate_every_n_frames) == 0) {
+      truncate_pending = std::max<std::size_t>(truncate_pending, 1);
+      truncate_keep = cfg.truncate_keep_bytes;
+    }
+    if (truncate_pending > 0) {
+      --truncate_pending;
+      frame_len = std::clamp<std::size_t>(truncate_keep, 1, dobot::kFrameSize - 1);
+      ++stats.frames_truncated;
+    }
+    const std::string_view frame(reinterpret_cast<const char*>(bytes.data()), frame_len);
     for (Client& c : clients) {
       if (c.port != Port::kFeedback || c.fd < 0) {
         continue;
@@ -906,6 +944,22 @@ void DobotControllerSim::inject_misalign(std::size_t bytes) {
 void DobotControllerSim::inject_corrupt_frame() {
   const std::lock_guard<std::mutex> lock(impl_->mu);
   impl_->corrupt_pending = true;
+}
+
+void DobotControllerSim::inject_truncated_frames(std::size_t keep_bytes, std::size_t count) {
+  const std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->truncate_keep = keep_bytes;
+  impl_->truncate_pending += count;
+}
+
+void DobotControllerSim::inject_garbage_acks(std::size_t count) {
+  const std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->garbage_acks_pending += count;
+}
+
+void DobotControllerSim::inject_missing_acks(std::size_t count) {
+  const std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->missing_acks_pending += count;
 }
 
 void DobotControllerSim::raise_alarm(int alarm_id) {

@@ -15,8 +15,10 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <initializer_list>
 #include <mutex>
 #include <numbers>
 #include <thread>
@@ -55,30 +57,58 @@ void close_fd(int& fd) noexcept {
   }
 }
 
+// Sets `out` to the concatenation of `parts` without a temporary string: into a string whose
+// capacity was reserved (the I/O thread's texts), a fault or reconnect message allocates nothing.
+void set_text(std::string& out, std::initializer_list<std::string_view> parts) {
+  out.clear();
+  for (const std::string_view p : parts) {
+    out.append(p);
+  }
+}
+
 // Non-blocking TCP connect within timeout_s; the socket stays non-blocking with TCP_NODELAY.
+// A numeric IPv4 host is used as is (getaddrinfo allocates, and reconnects run on the I/O thread).
 int connect_tcp(const std::string& host, int port, double timeout_s, std::string& error) {
+  sockaddr_in numeric{};
+  if (::inet_pton(AF_INET, host.c_str(), &numeric.sin_addr) == 1) {
+    numeric.sin_family = AF_INET;
+    numeric.sin_port = htons(static_cast<std::uint16_t>(port));
+  }
+  addrinfo numeric_ai{};
+  numeric_ai.ai_family = AF_INET;
+  numeric_ai.ai_socktype = SOCK_STREAM;
+  numeric_ai.ai_addr = reinterpret_cast<sockaddr*>(&numeric);
+  numeric_ai.ai_addrlen = sizeof numeric;
   addrinfo hints{};
   hints.ai_family = AF_INET;
   hints.ai_socktype = SOCK_STREAM;
   addrinfo* res = nullptr;
   const std::string port_text = std::to_string(port);
-  const int gai = ::getaddrinfo(host.c_str(), port_text.c_str(), &hints, &res);
-  if (gai != 0 || res == nullptr) {
-    error = "cannot resolve '" + host + "': " + ::gai_strerror(gai);
+  const bool resolved = numeric.sin_family == AF_INET;
+  const int gai = resolved ? 0 : ::getaddrinfo(host.c_str(), port_text.c_str(), &hints, &res);
+  if (resolved) {
+    res = &numeric_ai;
+  } else if (gai != 0 || res == nullptr) {
+    set_text(error, {"cannot resolve '", host, "': ", ::gai_strerror(gai)});
     return -1;
   }
+  const auto release = [&res, resolved] {
+    if (!resolved) {
+      ::freeaddrinfo(res);
+    }
+  };
   int fd = ::socket(res->ai_family, res->ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) {
-    error = std::string("socket: ") + std::strerror(errno);
-    ::freeaddrinfo(res);
+    set_text(error, {"socket: ", std::strerror(errno)});
+    release();
     return -1;
   }
   const int one = 1;
   ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
   int rc = ::connect(fd, res->ai_addr, res->ai_addrlen);
-  ::freeaddrinfo(res);
+  release();
   if (rc != 0 && errno != EINPROGRESS) {
-    error = host + ":" + port_text + ": " + std::strerror(errno);
+    set_text(error, {host, ":", port_text, ": ", std::strerror(errno)});
     ::close(fd);
     return -1;
   }
@@ -86,8 +116,8 @@ int connect_tcp(const std::string& host, int port, double timeout_s, std::string
     pollfd p{fd, POLLOUT, 0};
     rc = ::poll(&p, 1, static_cast<int>(std::ceil(timeout_s * 1000.0)));
     if (rc <= 0) {
-      error =
-          host + ":" + port_text + ": connect timed out after " + std::to_string(timeout_s) + " s";
+      set_text(error, {host, ":", port_text, ": connect timed out after ",
+                       std::to_string(timeout_s), " s"});
       ::close(fd);
       return -1;
     }
@@ -95,7 +125,7 @@ int connect_tcp(const std::string& host, int port, double timeout_s, std::string
     socklen_t len = sizeof(so_error);
     ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &so_error, &len);
     if (so_error != 0) {
-      error = host + ":" + port_text + ": " + std::strerror(so_error);
+      set_text(error, {host, ":", port_text, ": ", std::strerror(so_error)});
       ::close(fd);
       return -1;
     }
@@ -174,9 +204,62 @@ const char* to_string(LinkFault f) noexcept {
       return "bad-command";
     case LinkFault::kNotTcpMode:
       return "not-tcp-mode";
+    case LinkFault::kServoAckMissing:
+      return "servo-ack-missing";
+    case LinkFault::kGarbageReply:
+      return "garbage-reply";
   }
   return "?";
 }
+
+namespace {
+
+// The text of a cause latched without one (by read() or write(), which cannot allocate).
+std::string describe_fault(LinkFault f, const DobotLinkConfig& cfg) {
+  switch (f) {
+    case LinkFault::kNone:
+      return {};
+    case LinkFault::kConnectionLost:
+      return "the connection to the controller was lost";
+    case LinkFault::kFeedbackStale:
+      return "no feedback frame for " + std::to_string(cfg.feedback_stale_s) + " s";
+    case LinkFault::kServoRejected:
+      return "the controller rejected a ServoJ";
+    case LinkFault::kRobotError:
+      return "the robot reports an alarm, error or collision, or left the enabled state while "
+             "streaming";
+    case LinkFault::kBadCommand:
+      return "a non-finite joint target was written";
+    case LinkFault::kNotTcpMode:
+      return "controller answered 'Control Mode Is Not Tcp' while streaming";
+    case LinkFault::kServoAckMissing:
+      return "no reply to a ServoJ within " + std::to_string(cfg.servo_ack_timeout_s) + " s";
+    case LinkFault::kGarbageReply:
+      return "a reply on the command port was not a Dobot reply";
+  }
+  return to_string(f);
+}
+
+// Printable excerpt of a reply for a message (non-printable bytes as \xNN, at most 48 bytes).
+std::string excerpt(std::string_view text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size() && i < 48; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7F) {
+      out.push_back(static_cast<char>(c));
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof(hex), "\\x%02X", c);
+      out += hex;
+    }
+  }
+  if (text.size() > 48) {
+    out += "...";
+  }
+  return out;
+}
+
+}  // namespace
 
 double servo_period_s(const DobotLinkConfig& cfg) noexcept {
   return static_cast<double>(cfg.servo_every_n_ticks) * cfg.tick_period_s;
@@ -229,6 +312,10 @@ bool validate(const DobotLinkConfig& cfg, std::string& error) {
   }
   if (!in(cfg.command_timeout_s, 1e-3, 60.0)) {
     return bad("command_timeout_s", "not in (0, 60] s");
+  }
+  if (!in(cfg.servo_ack_timeout_s, 0.01, 5.0)) {
+    return bad("servo_ack_timeout_s",
+               std::to_string(cfg.servo_ack_timeout_s) + " s not in [0.01, 5]");
   }
   if (!in(cfg.enable_timeout_s, 1e-3, 120.0)) {
     return bad("enable_timeout_s", "not in (0, 120] s");
@@ -283,7 +370,17 @@ bool parse_link_spec(std::string_view spec, DobotLinkConfig& cfg, std::string& e
 struct DobotTcpLink::Impl {
   explicit Impl(DobotLinkConfig c) : cfg(std::move(c)) {
     label = "tcp:" + cfg.host + " (" + dobot::to_string(cfg.dialect) + ")";
+    // The texts the I/O thread writes on faults and reconnects: reserved here, so that those
+    // paths allocate nothing (tests/functional/test_noalloc_links.cpp).
+    diag.reserve(kTextCapacity);
+    fault_text.reserve(kTextCapacity);
+    io_error.reserve(kTextCapacity);
+    io_text.reserve(kTextCapacity);
+    req.reply.reserve(dobot::ReplyFramer::kCapacity);
   }
+  static constexpr std::size_t kTextCapacity = 1024;
+  std::string io_error;  // I/O thread: the reconnect error
+  std::string io_text;   // I/O thread: a fault text being built
 
   DobotLinkConfig cfg;
   std::string label;
@@ -315,7 +412,7 @@ struct DobotTcpLink::Impl {
   // Counters (written by the I/O thread, except link_faults).
   std::atomic<std::uint64_t> servo_sent{0}, servo_stale{0}, servo_rejected{0}, replies{0},
       unmatched{0}, overflows{0}, connects{0}, connect_failures{0}, link_faults{0}, frames{0},
-      resyncs{0}, dropped{0};
+      resyncs{0}, dropped{0}, truncated{0}, servo_acked{0}, garbage{0};
 
   // I/O-thread-only servo state.
   std::int64_t last_sent_tick_ns = 0;
@@ -324,9 +421,22 @@ struct DobotTcpLink::Impl {
   std::int64_t next_connect_ns = 0;
   double backoff_s = 0.0;
 
-  // Diagnostics (main thread and I/O thread, short critical sections; never the tick).
+  // V4 ServoJ acknowledgements (I/O thread only): send times of the ServoJ not yet answered, in
+  // order (one connection answers in order). Cleared with every new connection.
+  static constexpr std::size_t kAckRing = 64;
+  std::array<std::int64_t, kAckRing> ack_sent_ns{};
+  std::size_t ack_head = 0;
+  std::size_t ack_count = 0;
+  // A protocol fault found while reading replies, acted on after the read (I/O thread only).
+  LinkFault proto_fault = LinkFault::kNone;
+  std::string proto_text;
+
+  // Diagnostics (main thread and I/O thread, short critical sections; never the tick): the
+  // connection error (diag) and the latched cause's text (fault_text, for fault_text_kind).
   mutable std::mutex diag_mu;
   std::string diag;
+  std::string fault_text;
+  LinkFault fault_text_kind = LinkFault::kNone;
 
   // One outstanding dashboard request from the main thread.
   std::mutex req_mu;
@@ -342,26 +452,30 @@ struct DobotTcpLink::Impl {
     std::string reply;
   } req;
 
-  void set_diag(const std::string& text) {
+  void set_diag(std::string_view text) {
     const std::lock_guard<std::mutex> lock(diag_mu);
     diag = text;
   }
 
-  // Latches a fault with its text (I/O thread; allocates). The cause and its text become visible
+  // Latches a fault with its text (I/O thread; no allocation for texts within kTextCapacity). The
+  // cause and its text become visible
   // together: both are written under diag_mu, and last_error() takes diag_mu, so a reader that
   // saw the cause (set inside the critical section) cannot take the lock before the text is in.
   // The first cause wins, and so does its text.
-  void latch(LinkFault f, const std::string& text) {
+  void latch(LinkFault f, std::string_view text) {
     const std::lock_guard<std::mutex> lock(diag_mu);
     armed.store(false, std::memory_order_release);
     std::uint8_t none = static_cast<std::uint8_t>(LinkFault::kNone);
     if (fault.compare_exchange_strong(none, static_cast<std::uint8_t>(f))) {
       link_faults.fetch_add(1, std::memory_order_relaxed);
-      diag = text;
+      fault_text = text;
+      fault_text_kind = f;
     }
   }
 
   // Latches a fault; the first cause wins until activate() clears it. Any thread, no allocation.
+  // It has no text of its own: last_error() describes a cause whose text is not in fault_text
+  // (fault_text_kind differs), so a reader never sees this cause with another cause's text.
   void latch(LinkFault f) noexcept {
     armed.store(false, std::memory_order_release);
     std::uint8_t none = static_cast<std::uint8_t>(LinkFault::kNone);
@@ -373,20 +487,20 @@ struct DobotTcpLink::Impl {
   bool connect_all(std::string& error) {
     dash_fd = connect_tcp(cfg.host, cfg.dashboard_port, cfg.connect_timeout_s, error);
     if (dash_fd < 0) {
-      error = "dashboard " + error;
+      error.insert(0, "dashboard ");
       return false;
     }
     if (cfg.dialect == dobot::Dialect::kV3) {
       motion_fd = connect_tcp(cfg.host, cfg.motion_port, cfg.connect_timeout_s, error);
       if (motion_fd < 0) {
-        error = "motion " + error;
+        error.insert(0, "motion ");
         close_fd(dash_fd);
         return false;
       }
     }
     fb_fd = connect_tcp(cfg.host, cfg.feedback_port, cfg.connect_timeout_s, error);
     if (fb_fd < 0) {
-      error = "feedback " + error;
+      error.insert(0, "feedback ");
       close_fd(dash_fd);
       close_fd(motion_fd);
       return false;
@@ -396,6 +510,9 @@ struct DobotTcpLink::Impl {
     dash_framer.reset();
     motion_framer.reset();
     resync.reset();
+    ack_count = 0;
+    proto_fault = LinkFault::kNone;
+    set_diag(std::string());
     last_frame_rx_ns = mono_ns();
     backoff_s = cfg.reconnect_backoff_min_s;
     connects.fetch_add(1, std::memory_order_relaxed);
@@ -414,7 +531,7 @@ struct DobotTcpLink::Impl {
     }
   }
 
-  void disconnect(LinkFault why, const std::string& text) {
+  void disconnect(LinkFault why, std::string_view text) {
     close_fd(dash_fd);
     close_fd(motion_fd);
     close_fd(fb_fd);
@@ -465,6 +582,7 @@ struct DobotTcpLink::Impl {
       }
       resyncs.store(resync.resyncs(), std::memory_order_relaxed);
       dropped.store(resync.dropped_bytes(), std::memory_order_relaxed);
+      truncated.store(resync.truncated(), std::memory_order_relaxed);
     }
     return true;
   }
@@ -488,6 +606,15 @@ struct DobotTcpLink::Impl {
         return;
       }
     }
+    if (servo_reply && cfg.dialect == dobot::Dialect::kV4) {
+      if (ack_count > 0) {
+        ack_head = (ack_head + 1) % kAckRing;
+        --ack_count;
+        servo_acked.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        unmatched.fetch_add(1, std::memory_order_relaxed);  // an answer to nothing we sent
+      }
+    }
     if (servo_reply && r.error_id == 0) {
       return;
     }
@@ -495,14 +622,28 @@ struct DobotTcpLink::Impl {
       servo_rejected.fetch_add(1, std::memory_order_relaxed);
       if (armed.load(std::memory_order_acquire)) {
         const dobot::ErrorInfo e = dobot::reply_error(r);
-        latch(LinkFault::kServoRejected, "ServoJ rejected: " + std::to_string(r.error_id) + " (" +
-                                             dobot::describe(e.kind) + "): " + std::string(text));
+        set_text(io_text, {"ServoJ rejected: ", std::to_string(r.error_id), " (",
+                           dobot::describe(e.kind), "): ", text});
+        latch(LinkFault::kServoRejected, io_text);
       }
       return;
     }
     if (r.kind == dobot::Reply::Kind::kNotTcpMode && armed.load(std::memory_order_acquire)) {
       latch(LinkFault::kNotTcpMode,
             "controller answered 'Control Mode Is Not Tcp' while streaming");
+      return;
+    }
+    if (r.kind == dobot::Reply::Kind::kMalformed) {
+      // Safety-critical: while streaming (or waiting for ServoJ answers) a reply that is no reply
+      // may stand in for a ServoJ acknowledgement or rejection: the command channel cannot be
+      // trusted. Latched and reconnected by run() after this read.
+      garbage.fetch_add(1, std::memory_order_relaxed);
+      if ((armed.load(std::memory_order_acquire) || ack_count > 0) &&
+          proto_fault == LinkFault::kNone) {
+        proto_fault = LinkFault::kGarbageReply;
+        proto_text = "garbage reply on the " + std::string(dobot::to_string(cfg.dialect)) +
+                     " command port while streaming: '" + excerpt(text) + "'";
+      }
       return;
     }
     unmatched.fetch_add(1, std::memory_order_relaxed);
@@ -583,22 +724,32 @@ struct DobotTcpLink::Impl {
     TxBuffer& tx = cfg.dialect == dobot::Dialect::kV3 ? motion_tx : dash_tx;
     if (tx.append(std::string_view(buf, n))) {
       servo_sent.fetch_add(1, std::memory_order_relaxed);
+      if (cfg.dialect == dobot::Dialect::kV4) {
+        if (ack_count == kAckRing) {
+          proto_fault = LinkFault::kServoAckMissing;
+          proto_text = std::to_string(kAckRing) + " ServoJ without a reply";
+        } else {
+          ack_sent_ns[(ack_head + ack_count) % kAckRing] = now;
+          ++ack_count;
+        }
+      }
     }
     last_sent_tick_ns = c.tick_time_ns;
   }
 
   void run() {
     const std::int64_t stale_ns = to_ns(cfg.feedback_stale_s);
+    const std::int64_t ack_timeout_ns = to_ns(cfg.servo_ack_timeout_s);
     const auto poll_ts = timespec{0, static_cast<long>(to_ns(cfg.io_poll_interval_s))};
     while (running.load(std::memory_order_acquire)) {
       std::int64_t now = mono_ns();
       if (!connected.load(std::memory_order_acquire)) {
         fail_request("not connected");
         if (now >= next_connect_ns) {
-          std::string error;
-          if (!connect_all(error)) {
+          if (!connect_all(io_error)) {
             connect_failures.fetch_add(1, std::memory_order_relaxed);
-            set_diag("reconnect failed: " + error);
+            set_text(io_text, {"reconnect failed: ", io_error});
+            set_diag(io_text);
             backoff_s = std::min(backoff_s * 2.0, cfg.reconnect_backoff_max_s);
             next_connect_ns = mono_ns() + to_ns(backoff_s);
           }
@@ -619,7 +770,8 @@ struct DobotTcpLink::Impl {
       }
       const int rc = ::ppoll(fds.data(), count, &poll_ts, nullptr);
       if (rc < 0 && errno != EINTR) {
-        disconnect(LinkFault::kConnectionLost, std::string("poll: ") + std::strerror(errno));
+        set_text(io_text, {"poll: ", std::strerror(errno)});
+        disconnect(LinkFault::kConnectionLost, io_text);
         continue;
       }
       const char* lost = nullptr;
@@ -648,13 +800,29 @@ struct DobotTcpLink::Impl {
       now = mono_ns();
       service_request();
       service_servo(now);
+      // V4: every ServoJ is answered on the same port, in order. The oldest unanswered one
+      // bounds how long the controller may stay silent.
+      if (proto_fault == LinkFault::kNone && ack_count > 0 &&
+          now - ack_sent_ns[ack_head] > ack_timeout_ns) {
+        proto_fault = LinkFault::kServoAckMissing;
+        proto_text = "no reply to a ServoJ within " + std::to_string(cfg.servo_ack_timeout_s) +
+                     " s (" + std::to_string(ack_count) + " unanswered)";
+      }
+      if (proto_fault != LinkFault::kNone) {
+        // Reconnecting is the one way back to a command channel whose answers can be matched.
+        const LinkFault f = proto_fault;
+        proto_fault = LinkFault::kNone;
+        disconnect(f, proto_text);
+        continue;
+      }
       if (!dash_tx.flush(dash_fd) || (motion_fd >= 0 && !motion_tx.flush(motion_fd))) {
-        disconnect(LinkFault::kConnectionLost, std::string("send: ") + std::strerror(errno));
+        set_text(io_text, {"send: ", std::strerror(errno)});
+        disconnect(LinkFault::kConnectionLost, io_text);
         continue;
       }
       if (now - last_frame_rx_ns > stale_ns) {
-        disconnect(LinkFault::kFeedbackStale,
-                   "no feedback frame for " + std::to_string(cfg.feedback_stale_s) + " s");
+        set_text(io_text, {"no feedback frame for ", std::to_string(cfg.feedback_stale_s), " s"});
+        disconnect(LinkFault::kFeedbackStale, io_text);
       }
     }
   }
@@ -683,8 +851,17 @@ LinkFault DobotTcpLink::fault() const noexcept {
 }
 
 std::string DobotTcpLink::last_error() const {
-  const std::lock_guard<std::mutex> lock(impl_->diag_mu);
-  return impl_->diag;
+  const Impl& m = *impl_;
+  const std::lock_guard<std::mutex> lock(m.diag_mu);
+  const auto f = static_cast<LinkFault>(m.fault.load(std::memory_order_acquire));
+  if (f == LinkFault::kNone) {
+    return m.diag;
+  }
+  std::string text = m.fault_text_kind == f ? m.fault_text : describe_fault(f, m.cfg);
+  if (!m.diag.empty()) {
+    text += "; " + m.diag;
+  }
+  return text;
 }
 
 bool DobotTcpLink::latest_frame(dobot::FeedbackFrame& out) const noexcept {
@@ -704,6 +881,9 @@ DobotLinkStats DobotTcpLink::stats() const noexcept {
   DobotLinkStats s;
   s.frames = m.frames.load(std::memory_order_relaxed);
   s.resyncs = m.resyncs.load(std::memory_order_relaxed);
+  s.truncated_frames = m.truncated.load(std::memory_order_relaxed);
+  s.servo_acked = m.servo_acked.load(std::memory_order_relaxed);
+  s.garbage_replies = m.garbage.load(std::memory_order_relaxed);
   s.dropped_bytes = m.dropped.load(std::memory_order_relaxed);
   s.servo_sent = m.servo_sent.load(std::memory_order_relaxed);
   s.servo_stale_dropped = m.servo_stale.load(std::memory_order_relaxed);
@@ -908,7 +1088,12 @@ bool DobotTcpLink::activate_once(std::string& error) {
     return false;
   }
   m.arm_time_ns.store(mono_ns(), std::memory_order_release);
-  m.fault.store(static_cast<std::uint8_t>(LinkFault::kNone), std::memory_order_release);
+  {
+    const std::lock_guard<std::mutex> lock(m.diag_mu);
+    m.fault.store(static_cast<std::uint8_t>(LinkFault::kNone), std::memory_order_release);
+    m.fault_text_kind = LinkFault::kNone;
+    m.fault_text.clear();
+  }
   m.armed.store(true, std::memory_order_release);
   return true;
 }

@@ -1,6 +1,7 @@
 # Unit tests of hal.
 cr10_test(test_gamepad_decoder SOURCES test_gamepad_decoder.cpp LIBS hal_codec alloc_counter)
 cr10_test(test_dobot_codec SOURCES test_dobot_codec.cpp LIBS hal_codec)
+cr10_test(test_dobot_frame_resync SOURCES test_dobot_frame_resync.cpp LIBS hal_codec)
 cr10_test(test_host_joystick SOURCES test_host_joystick.cpp LIBS hal_host alloc_counter)
 cr10_test(test_evemu_joystick SOURCES test_evemu_joystick.cpp LIBS hal_host alloc_counter)
 cr10_test(test_evdev_joystick SOURCES test_evdev_joystick.cpp LIBS hal_linux PkgConfig::LIBEVDEV)

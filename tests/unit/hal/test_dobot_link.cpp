@@ -665,3 +665,164 @@ TEST_CASE("link specs and configurations are validated", "[link][config]") {
   CHECK(error.find("servo_gain") != std::string::npos);
   CHECK(!link.activate(error));
 }
+
+TEST_CASE("a truncated feedback frame is dropped, never joined with the next frame", "[link]") {
+  const auto dialect = GENERATE(dobot::Dialect::kV3, dobot::Dialect::kV4);
+  INFO(dobot::to_string(dialect));
+  DobotControllerSim sim(sim_config(dialect));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotTcpLink link(link_config(sim, dialect));
+  REQUIRE(link.init(error));
+  REQUIRE(activate_ok(link));
+  const auto before = link.stats();
+  // 1000 of 1440 bytes, then the next frame at once: joined, they would make one "frame" whose
+  // torques (offset 1120) are the next frame's reserved bytes 120..167, all zero.
+  sim.inject_truncated_frames(1000, 1);
+  RobotFeedback fb;
+  std::uint64_t last_seq = 0;
+  std::uint64_t zero_torque_frames = 0;
+  REQUIRE(wait_for(
+      [&] {
+        if (link.read(mono_ns(), fb) == DeviceStatus::kOk && fb.sequence != last_seq) {
+          last_seq = fb.sequence;
+          zero_torque_frames += fb.tau_nm[1] == 0.0 ? 1U : 0U;
+        }
+        return link.stats().frames >= before.frames + 12;
+      },
+      1.0));
+  const auto after = link.stats();
+  CHECK(after.truncated_frames == before.truncated_frames + 1);
+  CHECK(after.dropped_bytes == before.dropped_bytes + 1000);
+  CHECK(zero_torque_frames == 0);
+  CHECK(link.fault() == LinkFault::kNone);
+  CHECK(link.read(mono_ns(), fb) == DeviceStatus::kOk);
+}
+
+TEST_CASE("a stream of truncated frames is stale feedback, not fresh", "[link]") {
+  DobotControllerSim sim(sim_config(dobot::Dialect::kV4));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotTcpLink link(link_config(sim, dobot::Dialect::kV4));
+  REQUIRE(link.init(error));
+  REQUIRE(activate_ok(link));
+  sim.inject_truncated_frames(1000, 1'000'000);  // every frame from now on is cut
+  const std::uint64_t frames_at_injection = link.stats().frames;
+  RobotFeedback fb;
+  REQUIRE(wait_for([&] { return link.fault() != LinkFault::kNone; }, 2.0));
+  CHECK(link.fault() == LinkFault::kFeedbackStale);
+  CHECK(link.last_error().find("no feedback frame") != std::string::npos);
+  CHECK(link.read(mono_ns(), fb) == DeviceStatus::kDisconnected);
+  // At most the frames already on the way when the injection began were decoded; every cut
+  // frame (about one per 8 ms until the fault) was counted and dropped.
+  CHECK(link.stats().frames <= frames_at_injection + 2);
+  CHECK(link.stats().truncated_frames >= 3);
+}
+
+TEST_CASE("a garbage ServoJ reply latches a garbage-reply fault with its text, then re-arms",
+          "[link]") {
+  const auto dialect = GENERATE(dobot::Dialect::kV3, dobot::Dialect::kV4);
+  INFO(dobot::to_string(dialect));
+  DobotControllerSim sim(sim_config(dialect));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotTcpLink link(link_config(sim, dialect));
+  REQUIRE(link.init(error));
+  REQUIRE(activate_ok(link));
+  std::uint64_t seq = 0;
+  (void)stream(link, sim.config().q0_rad, 10, seq);
+  CHECK(link.fault() == LinkFault::kNone);
+  sim.inject_garbage_acks(1);
+  (void)stream(link, sim.q_rad(), 20, seq);
+  REQUIRE(wait_for([&] { return link.fault() != LinkFault::kNone; }, 1.0));
+  CHECK(sim.stats().acks_garbled == 1);
+  CHECK(link.fault() == LinkFault::kGarbageReply);
+  CHECK(link.last_error().find("garbage reply") != std::string::npos);
+  CHECK(link.stats().garbage_replies == 1);
+  RobotFeedback fb;
+  CHECK(link.read(mono_ns(), fb) != DeviceStatus::kOk);
+  std::int64_t sent_ns = 0;
+  CHECK(link.write(ServoCommand{}, sent_ns) != DeviceStatus::kOk);
+  // The link reconnects; activate() re-arms and streaming works again.
+  REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
+  REQUIRE(activate_ok(link));
+  const std::size_t before = sim.servo_log().size();
+  (void)stream(link, sim.q_rad(), 12, seq);
+  CHECK(wait_for([&] { return sim.servo_log().size() >= before + 3; }, 0.5));
+  CHECK(link.fault() == LinkFault::kNone);
+}
+
+TEST_CASE("every V4 ServoJ is acknowledged; a missing acknowledgement latches a fault", "[link]") {
+  DobotControllerSim sim(sim_config(dobot::Dialect::kV4));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotLinkConfig lc = link_config(sim, dobot::Dialect::kV4);
+  lc.servo_ack_timeout_s = 0.1;
+  DobotTcpLink link(lc);
+  REQUIRE(link.init(error));
+  REQUIRE(activate_ok(link));
+  std::uint64_t seq = 0;
+  (void)stream(link, sim.config().q0_rad, 20, seq);
+  REQUIRE(wait_for([&] { return link.stats().servo_acked == link.stats().servo_sent; }, 0.5));
+  CHECK(link.stats().servo_sent > 0);
+  CHECK(link.fault() == LinkFault::kNone);
+  sim.inject_missing_acks(1);
+  (void)stream(link, sim.q_rad(), 10, seq);
+  REQUIRE(wait_for([&] { return link.fault() != LinkFault::kNone; }, 1.0));
+  CHECK(sim.stats().acks_dropped == 1);
+  CHECK(link.fault() == LinkFault::kServoAckMissing);
+  CHECK(link.last_error().find("no reply to a ServoJ within 0.1") != std::string::npos);
+  // Later acknowledgements do not hide the missing one: the fault stays latched.
+  (void)stream(link, sim.q_rad(), 5, seq);
+  CHECK(link.fault() == LinkFault::kServoAckMissing);
+  REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
+  REQUIRE(activate_ok(link));
+  (void)stream(link, sim.q_rad(), 20, seq);
+  sleep_s(0.15);
+  CHECK(link.fault() == LinkFault::kNone);
+}
+
+TEST_CASE("a V3 ServoJ needs no acknowledgement", "[link]") {
+  DobotControllerSim sim(sim_config(dobot::Dialect::kV3));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotLinkConfig lc = link_config(sim, dobot::Dialect::kV3);
+  lc.servo_ack_timeout_s = 0.05;
+  DobotTcpLink link(lc);
+  REQUIRE(link.init(error));
+  REQUIRE(activate_ok(link));
+  sim.inject_missing_acks(5);  // nothing to drop: V3 answers a success with nothing
+  std::uint64_t seq = 0;
+  (void)stream(link, sim.config().q0_rad, 40, seq);
+  sleep_s(0.1);
+  CHECK(link.stats().servo_sent > 0);
+  CHECK(link.stats().servo_acked == 0);
+  CHECK(link.fault() == LinkFault::kNone);
+}
+
+TEST_CASE("a cause latched by read() is never shown with another cause's text", "[link]") {
+  // read() latches kRobotError and kFeedbackStale without a text (it may not allocate); a reader
+  // that sees the cause must get that cause's description, not an older or empty message.
+  DobotControllerSim sim(sim_config(dobot::Dialect::kV4));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotTcpLink link(link_config(sim, dobot::Dialect::kV4));
+  REQUIRE(link.init(error));
+  for (int round = 0; round < 10; ++round) {
+    INFO("round " << round);
+    REQUIRE(activate_ok(link));
+    CHECK(link.last_error().empty());
+    sim.raise_alarm(22);
+    RobotFeedback fb;
+    REQUIRE(wait_for(
+        [&] {
+          (void)link.read(mono_ns(), fb);
+          return link.fault() != LinkFault::kNone;
+        },
+        1.0));
+    const LinkFault f = link.fault();
+    const std::string text = link.last_error();
+    CHECK(f == LinkFault::kRobotError);
+    CHECK(text.find("alarm") != std::string::npos);
+  }
+}

@@ -178,9 +178,20 @@ bool decode_frame(const std::uint8_t* bytes, FeedbackFrame& out) noexcept;
 //! TestValue are written from the struct (so tests can produce corrupt frames).
 void encode_frame(const FeedbackFrame& frame, std::uint8_t* bytes) noexcept;
 
+//! Bytes from a frame's start that prove it is one: MessageSize (0..1) through TestValue (48..55).
+inline constexpr std::size_t kFrameMarkerSpan = offset::kTestValue + 8;
+
 //! Finds frames in an arbitrarily chunked byte stream by MessageSize == 1440 and TestValue, with a
-//! fixed kFrameSize buffer. Bytes that cannot start a frame are dropped and counted; each loss of
-//! alignment counts one resync.
+//! fixed buffer. Bytes that cannot start a frame are dropped and counted; each loss of alignment
+//! counts one resync.
+//!
+//! A frame is never built from two frames: a frame cut short on the wire (a truncated frame
+//! followed by the next one) carries the next frame's markers inside its 1440 bytes. Such a
+//! candidate is dropped up to the inner start (counted in truncated()) and the stream resumes
+//! there. When a possible inner start lies in the last kFrameMarkerSpan bytes, the frame is held
+//! until enough of the following bytes arrived to decide (at most kFrameMarkerSpan more bytes;
+//! on a live stream, the next frame), so a frame whose tail merely looks like a frame start is
+//! handed out late, never wrongly.
 class FrameResync {
  public:
   //! Consumes bytes from [p, end), advancing p, until a complete frame is found (returns true,
@@ -193,16 +204,21 @@ class FrameResync {
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }    //!< frames found
   [[nodiscard]] std::uint64_t resyncs() const noexcept { return resyncs_; }  //!< alignment losses
   [[nodiscard]] std::uint64_t dropped_bytes() const noexcept { return dropped_; }
+  //! Frame starts dropped because the next frame began inside them (truncated frames).
+  [[nodiscard]] std::uint64_t truncated() const noexcept { return truncated_; }
 
  private:
   void realign() noexcept;
-  std::array<std::uint8_t, kFrameSize> buf_{};
+  void drop_front(std::size_t n) noexcept;
+  // One frame plus the marker span of the frame after it.
+  std::array<std::uint8_t, kFrameSize + kFrameMarkerSpan> buf_{};
   std::size_t len_ = 0;
   bool emitted_ = false;
   bool aligned_ = true;
   std::uint64_t frames_ = 0;
   std::uint64_t resyncs_ = 0;
   std::uint64_t dropped_ = 0;
+  std::uint64_t truncated_ = 0;
 };
 
 }  // namespace cr10::hal::dobot

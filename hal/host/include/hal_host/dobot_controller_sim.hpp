@@ -12,6 +12,7 @@
 // Not real-time: the simulator runs its own thread on the real clock and may allocate. All public
 // methods are thread-safe.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -81,8 +82,10 @@ struct DobotSimConfig {
   double alarm_after_s = 0.0;  //!< raise an alarm (RobotMode 9) this long after start (0: never)
   int misalign_every_n_frames = 0;  //!< insert garbage bytes before every Nth frame (0: never)
   int corrupt_every_n_frames = 0;   //!< corrupt the TestValue of every Nth frame (0: never)
-  bool start_mid_frame = false;     //!< a new feedback client first gets the tail of a frame
-  std::uint64_t seed = 1;           //!< garbage bytes
+  int truncate_every_n_frames = 0;  //!< send only truncate_keep_bytes of every Nth frame (0: never)
+  std::size_t truncate_keep_bytes = 1000;  //!< bytes of a truncated frame sent, [1, 1439]
+  bool start_mid_frame = false;            //!< a new feedback client first gets the tail of a frame
+  std::uint64_t seed = 1;                  //!< garbage bytes
 };
 
 //! One ServoJ the simulator accepted, in protocol units.
@@ -105,6 +108,9 @@ struct SimStats {
   std::uint64_t dashboard_refused = 0;  //!< second dashboard clients closed at once
   std::uint64_t drops = 0;              //!< times all clients were dropped
   std::uint64_t accepted_connections = 0;
+  std::uint64_t frames_truncated = 0;  //!< frames sent cut short
+  std::uint64_t acks_garbled = 0;      //!< ServoJ replies replaced by garbage
+  std::uint64_t acks_dropped = 0;      //!< V4 ServoJ replies not sent
 };
 
 //! Loopback CR10 controller. start() binds and starts the server thread; stop() or the destructor
@@ -131,7 +137,15 @@ class DobotControllerSim {
   void drop_connections();                  //!< close every client now
   void inject_misalign(std::size_t bytes);  //!< garbage bytes before the next frame
   void inject_corrupt_frame();              //!< the next frame gets a wrong TestValue
-  void raise_alarm(int alarm_id = 22);      //!< RobotMode 9 until ClearError()
+  //! The next `count` frames are cut to their first keep_bytes bytes ([1, 1439]); the frame after
+  //! a cut one follows at once, as when a sender loses the rest of a frame.
+  void inject_truncated_frames(std::size_t keep_bytes, std::size_t count = 1);
+  //! The replies to the next `count` accepted ServoJ are garbage bytes ending in ';' (V3: sent on
+  //! the motion port, where a success is otherwise silent).
+  void inject_garbage_acks(std::size_t count = 1);
+  //! The next `count` accepted ServoJ get no reply (V4; V3 sends none anyway).
+  void inject_missing_acks(std::size_t count = 1);
+  void raise_alarm(int alarm_id = 22);  //!< RobotMode 9 until ClearError()
   void set_enable_behaviour(SimEnableBehaviour b);
   void set_not_tcp_mode(bool on);
   void set_reply_delay(double seconds);

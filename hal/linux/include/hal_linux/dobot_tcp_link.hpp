@@ -8,7 +8,8 @@
 // Threads: one I/O thread (poll loop on non-blocking sockets with TCP_NODELAY) receives feedback,
 // frames replies, sends ServoJ and reconnects with backoff. read() and write() only touch
 // wait-free slots (platform Seqlock) and atomics. A link fault latches: read() and write() report
-// kDisconnected/kFault until activate() succeeds again.
+// kDisconnected/kFault until activate() succeeds again. fault() and last_error() agree: once a
+// cause is visible, last_error() describes that cause.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -37,8 +38,10 @@ struct DobotLinkConfig {
   double servo_lookahead = 50.0;   //!< ServoJ `lookahead_time` (V3) / `aheadtime` (V4), [20, 100]
   double connect_timeout_s = 2.0;  //!< per-socket connect timeout [s], (0, 60]
   double command_timeout_s = 1.0;  //!< per dashboard request reply timeout [s], (0, 60]
-  double enable_timeout_s = 5.0;   //!< wait for RobotMode ENABLE after EnableRobot() [s]
-  double feedback_stale_s = 0.1;   //!< feedback older than this is a link fault [s], [0.016, 5]
+  //! V4: every ServoJ must be acknowledged on 29999 within this [s], [0.01, 5]; else a fault.
+  double servo_ack_timeout_s = 0.25;
+  double enable_timeout_s = 5.0;  //!< wait for RobotMode ENABLE after EnableRobot() [s]
+  double feedback_stale_s = 0.1;  //!< feedback older than this is a link fault [s], [0.016, 5]
   double reconnect_backoff_min_s = 0.1;  //!< first reconnect delay [s]
   double reconnect_backoff_max_s = 2.0;  //!< reconnect delay cap (doubles up to it) [s]
   double io_poll_interval_s = 0.001;     //!< I/O thread poll timeout [s], [0.0001, 0.01]
@@ -59,10 +62,13 @@ bool parse_link_spec(std::string_view spec, DobotLinkConfig& cfg, std::string& e
 struct DobotLinkStats {
   std::uint64_t frames = 0;               //!< feedback frames decoded
   std::uint64_t resyncs = 0;              //!< feedback stream alignment losses
+  std::uint64_t truncated_frames = 0;     //!< frames cut short by the next one (dropped)
   std::uint64_t dropped_bytes = 0;        //!< feedback bytes dropped while resynchronising
   std::uint64_t servo_sent = 0;           //!< ServoJ commands sent
   std::uint64_t servo_stale_dropped = 0;  //!< commands not sent because older than one send period
   std::uint64_t servo_rejected = 0;       //!< ServoJ replies with a non-zero ErrorID
+  std::uint64_t servo_acked = 0;          //!< V4 ServoJ acknowledgements matched to a send
+  std::uint64_t garbage_replies = 0;      //!< replies that are no reply (unparseable text)
   std::uint64_t replies = 0;              //!< replies framed (all ports)
   std::uint64_t unmatched_replies = 0;    //!< replies nobody waited for (late, after a timeout)
   std::uint64_t reply_overflows = 0;      //!< overlong replies dropped
@@ -74,12 +80,14 @@ struct DobotLinkStats {
 //! Why the link latched a fault.
 enum class LinkFault : std::uint8_t {
   kNone = 0,
-  kConnectionLost,  //!< a socket closed or failed
-  kFeedbackStale,   //!< no feedback frame for feedback_stale_s
-  kServoRejected,   //!< the controller answered a ServoJ with an error
-  kRobotError,      //!< the robot reported an alarm / error / collision mode while armed
-  kBadCommand,      //!< write() got a non-finite joint target
-  kNotTcpMode,      //!< `Control Mode Is Not Tcp` while streaming
+  kConnectionLost,   //!< a socket closed or failed
+  kFeedbackStale,    //!< no feedback frame for feedback_stale_s
+  kServoRejected,    //!< the controller answered a ServoJ with an error
+  kRobotError,       //!< the robot reported an alarm / error / collision mode while armed
+  kBadCommand,       //!< write() got a non-finite joint target
+  kNotTcpMode,       //!< `Control Mode Is Not Tcp` while streaming
+  kServoAckMissing,  //!< V4: a ServoJ got no reply within servo_ack_timeout_s (reconnects)
+  kGarbageReply,     //!< a reply on the motion channel was no reply at all (reconnects)
 };
 
 //! Short name of a fault ("connection-lost", ...).
@@ -104,6 +112,9 @@ class DobotTcpLink final : public RobotLink {
   //! blocking. Returns false with a message ("... Control Mode Is Not Tcp ...", error code and
   //! meaning, timeout) on failure.
   [[nodiscard]] bool activate(std::string& error) override;
+  //! True: activate() waits on the network; it shares only atomics and the dashboard with
+  //! read()/write(), so the run loop re-activates on its activation thread.
+  [[nodiscard]] bool activation_blocks() const noexcept override { return true; }
 
   //! Latest feedback (SI units; q from QActual, qd from QDActual, tau from MActual). Tick thread.
   //! kNoData before the first frame, kNotReady when the robot is not enabled, kDisconnected /
@@ -138,7 +149,9 @@ class DobotTcpLink final : public RobotLink {
   //! The latched fault (kNone when healthy). Any thread.
   [[nodiscard]] LinkFault fault() const noexcept;
 
-  //! A message describing the last fault or connection error (empty if none). Main thread.
+  //! The latched fault's text (the cause's own message, or its description when it was latched
+  //! by read()/write(), which cannot allocate), with the connection error if there is one;
+  //! without a fault, the last connection error (empty if none). Any thread except the tick.
   [[nodiscard]] std::string last_error() const;
 
   //! Copies the newest decoded feedback frame (protocol units). False before the first frame.
