@@ -1,5 +1,6 @@
 #include "config/can_config.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 
@@ -56,6 +57,13 @@ co::PdoMapping read_mapping(const YamlReader& s, std::string_view key, const co:
   return m;
 }
 
+// The TPDO timeout when the file gives none: CanopenConfig's 50 ms, or two SYNC periods when a
+// slow tick makes that longer, since validate() asks for at least 1.5 SYNC periods and a default
+// must not be refused (at link start, for a key the file never wrote) for any valid tick.
+double default_pdo_timeout_s(double tick_period_s, int sync_every_n_ticks) {
+  return std::max(co::CanopenConfig{}.pdo_timeout_s, 2.0 * tick_period_s * sync_every_n_ticks);
+}
+
 }  // namespace
 
 co::CanopenConfig load_can_config(const YamlReader& s, double tick_period_s) {
@@ -76,7 +84,8 @@ co::CanopenConfig load_can_config(const YamlReader& s, double tick_period_s) {
       static_cast<int>(s.get_int_or("heartbeat_period_ms", 5, 1000, c.heartbeat_period_ms));
   c.heartbeat_timeout_s =
       s.get_double_or("heartbeat_timeout_s", {0.0075, 5.0}, c.heartbeat_timeout_s);
-  c.pdo_timeout_s = s.get_double_or("pdo_timeout_s", {0.0015, 5.0}, c.pdo_timeout_s);
+  c.pdo_timeout_s = s.get_double_or("pdo_timeout_s", {0.0015, 5.0},
+                                    default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks));
   c.sdo_timeout_s = s.get_double_or("sdo_timeout_s", {0.001, 5.0}, c.sdo_timeout_s);
   c.bootup_timeout_s = s.get_double_or("bootup_timeout_s", {0.01, 30.0}, c.bootup_timeout_s);
   c.enable_timeout_s = s.get_double_or("enable_timeout_s", {0.01, 30.0}, c.enable_timeout_s);
@@ -110,6 +119,7 @@ co::CanopenConfig load_can_config_from_link(const YAML::Node& link, const std::s
   if (!link || link.IsNull()) {
     co::CanopenConfig c;
     c.tick_period_s = tick_period_s;
+    c.pdo_timeout_s = default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks);
     return c;
   }
   const YamlReader l(link, "link", source);
@@ -120,6 +130,7 @@ co::CanopenConfig load_can_config_from_link(const YAML::Node& link, const std::s
   if (!can) {
     co::CanopenConfig c;
     c.tick_period_s = tick_period_s;
+    c.pdo_timeout_s = default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks);
     return c;
   }
   return load_can_config(*can, tick_period_s);

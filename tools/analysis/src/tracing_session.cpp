@@ -19,6 +19,11 @@ bool load_tracing(const std::string& path, PathSeries& out, std::string& error) 
     error = "cannot open tracing '" + path + "'";
     return false;
   }
+  return parse_tracing(in, path, out, error);
+}
+
+bool parse_tracing(std::istream& in, const std::string& source, PathSeries& out,
+                   std::string& error) {
   out = PathSeries{};
   std::string line;
   std::size_t line_no = 0;
@@ -33,12 +38,12 @@ bool load_tracing(const std::string& path, PathSeries& out, std::string& error) 
     double y = 0.0;
     if (!(fields >> t_ms >> x >> y) || !std::isfinite(t_ms) || !std::isfinite(x) ||
         !std::isfinite(y)) {
-      error = path + ":" + std::to_string(line_no) + ": expected 't_ms x y'";
+      error = source + ":" + std::to_string(line_no) + ": expected 't_ms x y'";
       return false;
     }
     const double t_s = t_ms * 1e-3;
     if (!out.t_s.empty() && t_s <= out.t_s.back()) {
-      error = path + ":" + std::to_string(line_no) + ": time does not increase";
+      error = source + ":" + std::to_string(line_no) + ": time does not increase";
       return false;
     }
     out.t_s.push_back(t_s);
@@ -46,7 +51,7 @@ bool load_tracing(const std::string& path, PathSeries& out, std::string& error) 
     out.y.push_back(y);
   }
   if (out.t_s.size() < 8) {
-    error = path + ": fewer than 8 samples";
+    error = source + ": fewer than 8 samples";
     return false;
   }
   return true;
@@ -60,6 +65,9 @@ VelocitySeries tracing_to_session(const PathSeries& tracing, const TracingSessio
   if (!(o.dt_s > 0.0) || !(o.peak_deflection > 0.0 && o.peak_deflection <= 1.0) ||
       !(o.sg_window_s > 0.0) || o.lead_s < 0.0 || o.tail_s < 0.0 || o.ramp_s < 0.0) {
     throw std::invalid_argument("tracing_to_session: bad options");
+  }
+  if (!(tracing.t_s.back() - tracing.t_s.front() <= o.max_span_s)) {
+    throw std::invalid_argument("tracing_to_session: the tracing spans more than max_span_s");
   }
   std::vector<double> t;
   const std::vector<double> x = resample_linear(tracing.t_s, tracing.x, o.dt_s, &t);

@@ -18,7 +18,7 @@
 //       tpdo: [0x6041, 0x6064, 0x6077]
 //       heartbeat_period_ms: 20   # written to 0x1017 [5, 1000]
 //       heartbeat_timeout_s: 0.1
-//       pdo_timeout_s: 0.05
+//       pdo_timeout_s: 0.05       # default: 0.05, or 2 SYNC periods if longer
 //       sdo_timeout_s: 0.1
 //       bootup_timeout_s: 2.0
 //       enable_timeout_s: 1.0

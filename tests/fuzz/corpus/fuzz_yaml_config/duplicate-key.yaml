@@ -1,0 +1,2 @@
+model_file: cr10_model.yaml
+model_file: cr10_model.yaml
