@@ -1,10 +1,11 @@
-# firmware_core: the tick, supervisor, fail-safe and records. May use control, hal_api, platform.
+# firmware_core: the tick, supervisor, fail-safe and records. May use control (control_q16 is part
+# of the control layer: the Q16.16 shaper of shaping.arithmetic q16), hal_api, platform.
 add_library(firmware_core STATIC
   core/src/control_core.cpp
   core/src/csv_logger.cpp
 )
 target_include_directories(firmware_core PUBLIC core/include)
-target_link_libraries(firmware_core PUBLIC control hal_api platform)
+target_link_libraries(firmware_core PUBLIC control control_q16 hal_api platform)
 cr10_set_warnings(firmware_core)
 
 add_subdirectory(config)

@@ -24,6 +24,11 @@ cr10_test(test_link_activation
 cr10_test(test_run_summary
   SOURCES test_run_summary.cpp
   LIBS firmware_app firmware_core firmware_config hal_host analysis platform)
+# shaping.arithmetic q16 on the whole core: ShaperQ16 in the tick, the ten study patterns against
+# float, the key and its errors, the study-pattern fixture of test_shaping_q16.
+cr10_test(test_q16_core
+  SOURCES test_q16_core.cpp
+  LIBS firmware_app firmware_core firmware_config hal_host analysis platform)
 add_dependencies(test_run_summary cr10-teleop)
 target_compile_definitions(test_run_summary PRIVATE CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>")
 # Mode path on the whole core: fidelity, lag bound, stops, idempotence ([.figures]: the table).

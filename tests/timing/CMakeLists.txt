@@ -8,3 +8,9 @@ cr10_test(test_platform_timing
 cr10_test(test_bench
   SOURCES test_bench.cpp
   LIBS firmware_core firmware_config hal_host control platform)
+
+# Instruction counts of one shaper step, double / float / Q16.16 (docs/performance.md section 5):
+#   shaper-bench double|float|q16 N   under callgrind, or qemu-aarch64's exec log. Not a test.
+add_executable(shaper-bench shaper_bench.cpp)
+target_link_libraries(shaper-bench PRIVATE control_q16 control)
+cr10_set_warnings(shaper-bench)

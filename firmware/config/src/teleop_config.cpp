@@ -59,10 +59,15 @@ control::Cr10Model read_model(const YamlReader& root, const std::string& base_di
   return load_model_file(p.string());
 }
 
-void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
+void read_shaping(const YamlReader& s, control::ShapingParams<double>& p,
+                  firmware::ShapingArithmetic& arithmetic) {
   const std::string mode =
       s.get_choice_or("mode", {"direct", "paper", "humanized", "path"}, control::to_string(p.mode));
   (void)control::parse_shaping_mode(mode, p.mode);
+  const std::string arith =
+      s.get_choice_or("arithmetic", {"float", "q16"}, firmware::to_string(arithmetic));
+  arithmetic =
+      arith == "q16" ? firmware::ShapingArithmetic::kQ16 : firmware::ShapingArithmetic::kFloat;
   p.alpha = s.get_double_or("alpha", {1e-4, 1.0}, p.alpha);
   p.accel_tau_s = s.get_double_or("accel_tau_s", {0.0, 0.5}, p.accel_tau_s);
   p.deadband = s.get_double_or("deadband", {1e-6, 0.99}, p.deadband);
@@ -85,6 +90,18 @@ void read_shaping(const YamlReader& s, control::ShapingParams<double>& p) {
   s.finish();
   if (const char* e = p.validate(); e != nullptr) {
     s.fail_validation(e);
+  }
+  if (arithmetic == firmware::ShapingArithmetic::kQ16) {
+    if (p.mode == control::ShapingMode::kPath) {
+      // Mode path's speed law (control::PathShaper) exists in double only.
+      s.fail(
+          "q16 has no law for mode path (its speed law is double only): use mode direct, "
+          "paper or humanized, or arithmetic float",
+          "arithmetic");
+    }
+    if (const char* e = control::validate_q16(p); e != nullptr) {
+      s.fail_validation(e);
+    }
   }
 }
 
@@ -143,7 +160,7 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     }
   }
   if (auto s = root.optional_map("shaping")) {
-    read_shaping(*s, k.shaping);
+    read_shaping(*s, k.shaping, k.shaping_arithmetic);
   }
   if (auto s = root.optional_map("path")) {
     read_path(*s, k.path);

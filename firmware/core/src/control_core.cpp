@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "control/kinematics.hpp"
 
@@ -28,18 +29,30 @@ void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
   }
 }
 
-[[nodiscard]] control::ShapingMode next_mode(control::ShapingMode m) noexcept {
+//! The mode after m on a mode-button press; Q16 arithmetic has no law for path and skips it.
+[[nodiscard]] control::ShapingMode next_mode(control::ShapingMode m,
+                                             ShapingArithmetic arithmetic) noexcept {
   switch (m) {
     case control::ShapingMode::kDirect:
       return control::ShapingMode::kPaper;
     case control::ShapingMode::kPaper:
       return control::ShapingMode::kHumanized;
     case control::ShapingMode::kHumanized:
-      return control::ShapingMode::kPath;
+      return arithmetic == ShapingArithmetic::kQ16 ? control::ShapingMode::kDirect
+                                                   : control::ShapingMode::kPath;
     case control::ShapingMode::kPath:
       return control::ShapingMode::kDirect;
   }
   return control::ShapingMode::kDirect;
+}
+
+//! A sample in Q16.16 at the shaper's boundary: round(v * 2^16). NaN, Inf and |v| >= 32767 give
+//! INT32_MIN, libfixmath's overflow marker, which ShaperQ16 rejects (kShapeInputRejected).
+[[nodiscard]] control::q16_t to_q16(double v) noexcept {
+  if (!(std::abs(v) < 32767.0)) {
+    return std::numeric_limits<control::q16_t>::min();
+  }
+  return static_cast<control::q16_t>(std::lround(v * 65536.0));
 }
 
 [[nodiscard]] bool robot_flags(std::uint32_t fault_flags) noexcept {
@@ -99,6 +112,10 @@ const char* fault_text(std::uint32_t bit) noexcept {
   return "unknown fault";
 }
 
+const char* to_string(ShapingArithmetic arithmetic) noexcept {
+  return arithmetic == ShapingArithmetic::kQ16 ? "q16" : "float";
+}
+
 const char* CoreConfig::validate() const noexcept {
   if (!finite_in(period_s, 0.001, 0.05)) {
     return "tick.period_s must be in [0.001, 0.05]";
@@ -129,6 +146,14 @@ const char* CoreConfig::validate() const noexcept {
   }
   if (const char* e = shaping.validate(); e != nullptr) {
     return e;
+  }
+  if (shaping_arithmetic == ShapingArithmetic::kQ16) {
+    if (shaping.mode == control::ShapingMode::kPath) {
+      return "shaping.arithmetic: q16 has no law for mode path (its speed law is double only)";
+    }
+    if (const char* e = control::validate_q16(shaping); e != nullptr) {
+      return e;
+    }
   }
   control::PathParams p = path;
   p.period_s = period_s;
@@ -180,6 +205,7 @@ ControlCore::ControlCore(const control::Cr10Model& model, const CoreConfig& conf
       records_(records),
       stage_clock_(stage_clock),
       shaper_(config.shaping),
+      shaper_q16_(config.shaping),
       path_shaper_(core_path_params(config, model)),
       limiter_(model.limits),
       released_since_start_(!config.startup_release_required) {}
@@ -355,10 +381,12 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   }
   if ((pressed & hal::kButtonModeCycle) != 0U && state_ != CoreState::kFault) {
     control::ShapingParams<double> p = config_.shaping;
-    p.mode = next_mode(p.mode);
-    if (shaper_.set_params(p)) {
+    p.mode = next_mode(p.mode, config_.shaping_arithmetic);
+    if (shaper_.set_params(p) &&
+        (config_.shaping_arithmetic == ShapingArithmetic::kFloat || shaper_q16_.set_params(p))) {
       config_.shaping = p;
       shaper_.reset();
+      shaper_q16_.reset();
       path_shaper_.reset();  // a new mode starts its stroke where the arm is
     }
   }
@@ -406,6 +434,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           state_ = CoreState::kActive;
           hold_pose_ = control::tcp_pose(model_, limiter_.q_cmd_rad());
           shaper_.reset();
+          shaper_q16_.reset();
           path_shaper_.reset();
         }
       }
@@ -455,6 +484,18 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       shaped.curvature = path.curvature_per_m * config_.k_v_mps;  // 1/m -> 1/unit (record)
       const double vo_now = std::hypot(ox, oy);
       shaped.gain = vo_now > 1e-9 ? std::hypot(vx_mps, vy_mps) / vo_now : 0.0;
+    } else if (config_.shaping_arithmetic == ShapingArithmetic::kQ16) {
+      // Q16.16 at the boundary: stick and dt in, the shaped command back to double. A rejected
+      // input or a saturated operation gives a zero command and the numeric fault.
+      const control::ShapingOutputQ16 q = shaper_q16_.step(
+          to_q16(static_cast<double>(joy_.vx)), to_q16(static_cast<double>(joy_.vy)), to_q16(dt_s));
+      shaped = {control::q16::to_double(q.vx), control::q16::to_double(q.vy),
+                control::q16::to_double(q.curvature), control::q16::to_double(q.gain), q.flags};
+      if ((q.flags & (control::kShapeInputRejected | control::kShapeOverflow)) != 0U) {
+        enter_fault(kFaultNumeric);
+      }
+      vx_mps = config_.k_v_mps * shaped.vx;
+      vy_mps = config_.k_v_mps * shaped.vy;
     } else {
       shaped = shaper_.step(static_cast<double>(joy_.vx), static_cast<double>(joy_.vy), dt_s);
       if ((shaped.flags & control::kShapeInputRejected) != 0U) {

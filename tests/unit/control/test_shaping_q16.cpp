@@ -7,8 +7,11 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "control/shaping.hpp"
@@ -92,11 +95,63 @@ std::vector<Sample> sine(double seconds) {
   return out;
 }
 
+// The ten study patterns (Ellipse 1-3, Infinity 1-3, Sinusoidal 1-3, Arbitrary 1: the scripted
+// operators of analysis::paper_motion_set() with their tremor and pace variation, and the human
+// scribble session) as the core samples their stick every 8 ms, in Q16.16. A fixture, so that
+// this test links nothing but control; tests/functional/test_q16_core.cpp checks that it is the
+// study's input and regenerates it.
+struct StudyPattern {
+  std::string id;
+  std::vector<Sample> in;  // Q16 values, exactly representable in double
+};
+
+std::vector<StudyPattern> study_patterns() {
+  std::ifstream f(std::string(CR10_SOURCE_DIR) + "/tests/unit/control/data/study_patterns_q16.txt");
+  std::vector<StudyPattern> out;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') {
+      continue;
+    }
+    std::istringstream ss(line);
+    if (line.rfind("pattern ", 0) == 0) {
+      std::string word;
+      StudyPattern p;
+      std::size_t rows = 0;
+      ss >> word >> p.id >> rows;
+      p.in.reserve(rows);
+      out.push_back(std::move(p));
+      continue;
+    }
+    long long vx = 0;
+    long long vy = 0;
+    ss >> vx >> vy;
+    if (!ss || out.empty()) {
+      return {};  // malformed: the caller's REQUIREs fail
+    }
+    out.back().in.push_back(
+        {q16::to_double(static_cast<q16_t>(vx)), q16::to_double(static_cast<q16_t>(vy))});
+  }
+  return out;
+}
+
+// Start of a stroke: the study's operators ramp the stick up from the deadband (0.3 s). While
+// |V| rises through the first few times the deadband, the estimator's seed V_f = v - 2*tau_a*a is
+// near zero, so the heading rate |V_f x a_hat|/|V_f|^2 is ill-conditioned in both arithmetics
+// and they take different clamps; the gains differ by up to 0.49 and the outputs by up to
+// 0.11 units/s (paper, Sinusoidal 1). kStrokeStartTicks after a deadband sample both have
+// settled and the bound above holds; inside it, kStartGainTol and kStartOutTol.
+constexpr int kStrokeStartTicks = 25;  // 0.2 s at 8 ms
+constexpr double kStartGainTol = 0.5;
+constexpr double kStartOutTol = 0.12;
+
 struct Run {
   std::vector<Sample> out_d;
   std::vector<Sample> out_q;
-  double max_gain_err = 0.0;
+  double max_gain_err = 0.0;  // every sample
   double max_out_err = 0.0;
+  double max_gain_err_settled = 0.0;  // more than kStrokeStartTicks into a stroke
+  double max_out_err_settled = 0.0;
   bool overflow = false;
 };
 
@@ -107,6 +162,7 @@ Run run_both(const std::vector<Sample>& in, ShapingMode mode) {
   ShaperQ16 sq(p);
   Run r;
   const q16_t dt_q = q16::from_double(kDt);
+  int since_deadband = 0;
   for (const Sample& s : in) {
     // Both see the same quantized input: the stick delivers Q16 values.
     const q16_t vx = q16::from_double(s.vx);
@@ -116,16 +172,26 @@ Run run_both(const std::vector<Sample>& in, ShapingMode mode) {
     r.overflow = r.overflow || (oq.flags & ctl::kShapeOverflow) != 0U;
     r.out_d.push_back({od.vx, od.vy});
     r.out_q.push_back({q16::to_double(oq.vx), q16::to_double(oq.vy)});
-    r.max_gain_err = std::max(r.max_gain_err, std::abs(od.gain - q16::to_double(oq.gain)));
-    r.max_out_err = std::max(r.max_out_err, std::max(std::abs(od.vx - q16::to_double(oq.vx)),
-                                                     std::abs(od.vy - q16::to_double(oq.vy))));
+    const double dg = std::abs(od.gain - q16::to_double(oq.gain));
+    const double dv =
+        std::max(std::abs(od.vx - q16::to_double(oq.vx)), std::abs(od.vy - q16::to_double(oq.vy)));
+    r.max_gain_err = std::max(r.max_gain_err, dg);
+    r.max_out_err = std::max(r.max_out_err, dv);
+    since_deadband = (od.flags & ctl::kShapeDeadband) != 0U ? 0 : since_deadband + 1;
+    if (since_deadband > kStrokeStartTicks) {
+      r.max_gain_err_settled = std::max(r.max_gain_err_settled, dg);
+      r.max_out_err_settled = std::max(r.max_out_err_settled, dv);
+    }
   }
   return r;
 }
 
 // Executed beta: integrate the outputs to a path, speed and curvature by central differences,
 // OLS of log speed on log curvature, the lowest 5 % of curvature left out, after `skip` samples.
-double beta(const std::vector<Sample>& v, std::size_t skip) {
+// With `in`, only where the operator's input is at least min_in units/s on both sides (the
+// motion window, as the study's own estimator takes it: stops and ramps are left out).
+double beta(const std::vector<Sample>& v, std::size_t skip, const std::vector<Sample>* in = nullptr,
+            double min_in = 0.0) {
   std::vector<double> px(v.size() + 1, 0.0);
   std::vector<double> py(v.size() + 1, 0.0);
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -140,6 +206,10 @@ double beta(const std::vector<Sample>& v, std::size_t skip) {
     const double ay = (py[i + 1] - 2.0 * py[i] + py[i - 1]) / (kDt * kDt);
     const double sp = std::hypot(vx, vy);
     if (sp < 1e-6) {
+      continue;
+    }
+    if (in != nullptr && (std::hypot((*in)[i - 1].vx, (*in)[i - 1].vy) < min_in ||
+                          std::hypot((*in)[i].vx, (*in)[i].vy) < min_in)) {
       continue;
     }
     const double c = std::abs(vx * ay - vy * ax) / (sp * sp * sp);
@@ -187,6 +257,40 @@ TEST_CASE("Q16.16 shaper matches the double shaper on the study patterns", "[sha
       CHECK_FALSE(r.overflow);
       CHECK(r.max_gain_err <= kGainTol);
       CHECK(r.max_out_err <= kOutTol);
+      CHECK(std::abs(bq - bd) <= 0.005);
+    }
+  }
+}
+
+TEST_CASE("Q16.16 shaper matches the double shaper on all ten study patterns", "[shaping][q16]") {
+  // Beta over the motion: input at least a tenth of the study's stick peaks (0.6-0.9).
+  constexpr double kBetaMinInput = 0.1;
+  const std::vector<StudyPattern> patterns = study_patterns();
+  REQUIRE(patterns.size() == 10);
+  for (const StudyPattern& pat : patterns) {
+    REQUIRE(pat.in.size() > 700);  // the shortest, Sinusoidal 1 and 3, last 6.5 s
+  }
+  for (ShapingMode mode : {ShapingMode::kDirect, ShapingMode::kPaper, ShapingMode::kHumanized}) {
+    for (const StudyPattern& pat : patterns) {
+      const Run r = run_both(pat.in, mode);
+      const std::size_t skip = 3 * static_cast<std::size_t>(1.0 / kDt);  // C_ref settles
+      const double bd = beta(r.out_d, skip, &pat.in, kBetaMinInput);
+      const double bq = beta(r.out_q, skip, &pat.in, kBetaMinInput);
+      INFO(ctl::to_string(mode) << " " << pat.id << ": max |dg| " << r.max_gain_err_settled
+                                << " (stroke starts " << r.max_gain_err << "), max |dv| "
+                                << r.max_out_err_settled << " (" << r.max_out_err
+                                << ") units/s, beta double " << bd << " q16 " << bq << " (diff "
+                                << bq - bd << ")");
+      WARN(ctl::to_string(mode) << " " << pat.id << ": max |dg| " << r.max_gain_err_settled << " ("
+                                << r.max_gain_err << ") max |dv| " << r.max_out_err_settled << " ("
+                                << r.max_out_err << ") beta double " << bd << " q16 " << bq
+                                << " diff " << bq - bd);
+      CHECK_FALSE(r.overflow);
+      CHECK(r.max_gain_err_settled <= kGainTol);
+      CHECK(r.max_out_err_settled <= kOutTol);
+      CHECK(r.max_gain_err <= kStartGainTol);
+      CHECK(r.max_out_err <= kStartOutTol);
+      REQUIRE(std::isfinite(bd));
       CHECK(std::abs(bq - bd) <= 0.005);
     }
   }

@@ -5,8 +5,10 @@
 //   model_file | model   the CR10 model: a file holding `model:` (path relative to this file) or
 //                        the section inline (see model_config.hpp); default: the built-in model
 //   tick                 period_s, input_timeout_s, feedback_timeout_s
-//   shaping              mode, alpha, deadband, curvature_min/_max/_ref, gain_min/_max,
-//                        gain_rate_max, speed_max, tau_k_s, dt_min_s, dt_max_s, input_limit
+//   shaping              mode, arithmetic (float | q16; q16 not with mode path), alpha,
+//                        accel_tau_s, deadband, curvature_min/_max/_ref, curvature_ref_adaptive,
+//                        tau_ref_s, ref_prior_path_units, gain_min/_max, gain_rate_max,
+//                        gain_accel_max, speed_max, tau_k_s, dt_min_s, dt_max_s, input_limit
 //   task                 k_v_mps, speed_max_mps, tcp_accel_max_mps2, hold_k_pos_per_s,
 //                        hold_k_rot_per_s, hold_max_correction_mps, hold_max_correction_radps
 //   ik                   lambda_min, lambda_max, sigma_threshold

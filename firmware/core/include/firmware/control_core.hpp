@@ -13,6 +13,7 @@
 #include "control/limits.hpp"
 #include "control/path_shaping.hpp"
 #include "control/shaping.hpp"
+#include "control/shaping_q16.hpp"
 #include "firmware/tick_record.hpp"
 #include "hal/joystick.hpp"
 #include "hal/robot_link.hpp"
@@ -34,6 +35,16 @@ inline constexpr double kStillSpeed_radps = 0.02;
 //! Largest distance of the measured joints from the hold at which a re-arm is accepted [rad].
 inline constexpr double kRearmHoldTolerance_rad = 0.02;
 
+//! Arithmetic of stage 3's shaper in the modes direct, paper and humanized (config key
+//! `shaping.arithmetic`). kFloat: control::Shaper<double>, the default. kQ16: control::ShaperQ16,
+//! the same law in Q16.16 fixed point (docs/numerics.md); the stick sample is converted at the
+//! boundary and the output back to double. Mode path has no Q16 law: validate() refuses kQ16
+//! with it, and the mode button skips it.
+enum class ShapingArithmetic : std::uint8_t { kFloat, kQ16 };
+
+//! Name of an arithmetic: "float" or "q16". Never null.
+[[nodiscard]] const char* to_string(ShapingArithmetic arithmetic) noexcept;
+
 //! Parameters of the core; validated once, applied between ticks.
 struct CoreConfig {
   double period_s = 0.008;              //!< tick period [s], [0.001, 0.05]
@@ -50,6 +61,9 @@ struct CoreConfig {
   //! releases and presses it again. Off only for scripted or recorded operators.
   bool startup_release_required = true;
   control::ShapingParams<double> shaping{};
+  //! Arithmetic of the shaper (direct, paper, humanized); kQ16 needs a mode other than path and
+  //! parameters that fit Q16.16 (control::validate_q16).
+  ShapingArithmetic shaping_arithmetic = ShapingArithmetic::kFloat;
   //! Mode `path`: the path-preserving law. Its period_s is taken from period_s above and its
   //! speed_max_mps is capped at the TCP speed cap by the core.
   control::PathParams path{};
@@ -138,6 +152,8 @@ class ControlCore {
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
   //! Read-only views of the stages' state, for the range property test (docs/numerics.md).
   [[nodiscard]] const control::Shaper<double>& shaper() const noexcept { return shaper_; }
+  //! The Q16.16 shaper, run instead of shaper() when shaping_arithmetic is kQ16.
+  [[nodiscard]] const control::ShaperQ16& shaper_q16() const noexcept { return shaper_q16_; }
   [[nodiscard]] const control::PathShaper& path_shaper() const noexcept { return path_shaper_; }
   [[nodiscard]] const control::JointLimiter& limiter() const noexcept { return limiter_; }
 
@@ -156,6 +172,7 @@ class ControlCore {
   const platform::Clock* stage_clock_;
 
   control::Shaper<double> shaper_;
+  control::ShaperQ16 shaper_q16_;
   control::PathShaper path_shaper_;
   control::JointLimiter limiter_;
   control::DlsSolver dls_;  //!< warm-started smallest-singular-value estimate
