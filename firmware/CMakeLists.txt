@@ -16,6 +16,8 @@ add_library(firmware_app STATIC
   app/src/link_activator.cpp
   app/src/backends.cpp
   app/src/preflight.cpp
+  app/src/status_line.cpp
+  app/src/telemetry.cpp
 )
 target_include_directories(firmware_app PUBLIC app/include)
 target_link_libraries(firmware_app PUBLIC firmware_core firmware_config

@@ -104,6 +104,24 @@ int main(int argc, char** argv) {
                "run a real robot even if the real-time set-up fails (not for production)");
   cli.add_flag("--deterministic", deterministic,
                "do not time the stages (compute_ns = 0): logs are byte-identical per seed");
+  std::string telemetry_spec;
+  double telemetry_rate_hz = 0.0;
+  bool telemetry_allow_remote = false;
+  bool quiet = false;
+  cli.add_option("--telemetry", telemetry_spec,
+                 "live telemetry for PlotJuggler's UDP server (JSON, one datagram per record): "
+                 "udp:PORT (host 127.0.0.1) | udp:HOST:PORT (loopback unless "
+                 "--telemetry-allow-remote)");
+  const CLI::Validator rate_check(
+      [](const std::string& s) { return cr10::config::check_number_text(s, 0.0, 1e4); },
+      "in [0, 1e4]");
+  cli.add_option("--telemetry-rate", telemetry_rate_hz,
+                 "telemetry datagrams per second [Hz] (0: every tick)")
+      ->check(rate_check)
+      ->capture_default_str();
+  cli.add_flag("--telemetry-allow-remote", telemetry_allow_remote,
+               "allow --telemetry to a host that is not loopback (plain, unauthenticated UDP)");
+  cli.add_flag("--quiet", quiet, "no status line on the terminal during --realtime runs");
   bool check = false;
   cli.add_flag("--check", check,
                "preflight: check real-time privileges, kernel, joystick, robot link and "
@@ -127,6 +145,17 @@ int main(int argc, char** argv) {
                  link_spec.c_str());
     report.print(stdout);
     return report.ok() ? 0 : 1;
+  }
+
+  cr10::app::TelemetryOptions telemetry;
+  if (!telemetry_spec.empty()) {
+    std::string e;
+    if (cr10::app::parse_telemetry_spec(telemetry_spec, telemetry_allow_remote, telemetry.target,
+                                        e) != cr10::app::TelemetrySpecStatus::kOk) {
+      std::fprintf(stderr, "cr10-teleop: --telemetry %s: %s\n", telemetry_spec.c_str(), e.c_str());
+      return 2;
+    }
+    telemetry.rate_hz = telemetry_rate_hz;
   }
 
   cr10::config::TeleopConfig config;
@@ -171,6 +200,11 @@ int main(int argc, char** argv) {
   options.log_path = log_path;
   options.stop_flag = &g_stop;
   options.notices = stderr;
+  options.telemetry = telemetry;
+  // The status line redraws in place: only on a terminal, and only when time is wall time.
+  if (realtime && !quiet && ::isatty(STDERR_FILENO) == 1) {
+    options.status_line = stderr;
+  }
   if (realtime && !link.lockstep && !allow_no_rt) {
     const cr10::platform::RealtimeReport rep =
         cr10::platform::enter_realtime(options.realtime_request);

@@ -45,3 +45,12 @@ cr10_tool(cr10-replay SOURCES cr10_replay/main.cpp LIBS firmware_app firmware_co
 cr10_tool(cr10-analyze SOURCES cr10_analyze/main.cpp LIBS analysis CLI11::CLI11)
 cr10_tool(cr10-study SOURCES cr10_study/main.cpp LIBS firmware_app firmware_config hal_host analysis Threads::Threads CLI11::CLI11)
 target_compile_definitions(cr10-study PRIVATE CR10_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+# cr10-plot: a figure of run logs (python3 + Debian's matplotlib). The script stays in the
+# source tree next to the helpers it shares with plot_study.py; build/bin/cr10-plot links to it.
+add_custom_target(cr10-plot ALL
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/bin
+  COMMAND ${CMAKE_COMMAND} -E create_symlink ${CMAKE_CURRENT_SOURCE_DIR}/plot/cr10_plot.py
+          ${CMAKE_BINARY_DIR}/bin/cr10-plot
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/bin/cr10-plot
+  COMMENT "cr10-plot -> tools/plot/cr10_plot.py")

@@ -145,3 +145,9 @@ target_compile_definitions(test_ranges_no_gain_clamp PRIVATE CR10_TEST_NO_GAIN_C
 add_test(NAME soak COMMAND ${PROJECT_SOURCE_DIR}/tools/soak.sh --duration 120 --seed 1 --rate 6
          --port 39510 --bin ${CMAKE_BINARY_DIR}/bin --out ${CMAKE_CURRENT_BINARY_DIR}/soak)
 set_tests_properties(soak PROPERTIES LABELS soak TIMEOUT 300 RUN_SERIAL TRUE)
+# Seeing a run: live telemetry (UDP JSON for PlotJuggler), the status line, cr10-plot (ports
+# 39600-39649).
+cr10_test(test_telemetry SOURCES test_telemetry.cpp LIBS firmware_app firmware_config)
+add_dependencies(test_telemetry cr10-teleop cr10-plot)
+target_compile_definitions(test_telemetry PRIVATE CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>"
+                           CR10_PLOT_BIN="${CMAKE_BINARY_DIR}/bin/cr10-plot")

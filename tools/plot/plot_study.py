@@ -23,23 +23,19 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
+
+# The run-log reader and drawing helpers shared with cr10-plot live next to this script.
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import cr10_plotlib as lib  # noqa: E402
+
+
+COLUMNS = ["t_s", "joy_vx", "joy_vy", "curvature", "cmd_vx_mps", "cmd_vy_mps", "tcp_x_m",
+           "tcp_y_m"]
 
 
 def read_log(path):
-    cols = {}
-    with open(path, newline="") as f:
-        rows = (line for line in f if line.strip() and not line.startswith("#"))
-        reader = csv.DictReader(rows)
-        names = ["t_s", "joy_vx", "joy_vy", "curvature", "cmd_vx_mps", "cmd_vy_mps",
-                 "tcp_x_m", "tcp_y_m"]
-        for n in names:
-            cols[n] = []
-        for r in reader:
-            for n in names:
-                cols[n].append(float(r[n]))
-    return cols
+    return lib.read_log(path, COLUMNS, COLUMNS)
 
 
 def plot_pattern(pattern, logs, k_v, out_path):
@@ -55,17 +51,12 @@ def plot_pattern(pattern, logs, k_v, out_path):
     xs = [x * 1e3 for x in hum["tcp_x_m"]]
     ys = [y * 1e3 for y in hum["tcp_y_m"]]
     curv = [max(c, 1e-3) for c in hum["curvature"]]
-    segs = [[(xs[i], ys[i]), (xs[i + 1], ys[i + 1])] for i in range(len(xs) - 1)]
     moving = sorted(c for c, vx, vy in zip(hum["curvature"], hum["cmd_vx_mps"],
                                            hum["cmd_vy_mps"])
                     if math.hypot(vx, vy) > 0.01 and c > 0.0)
     lo = moving[len(moving) // 50] if moving else 1e-3
     hi = moving[-1 - len(moving) // 50] if moving else 1.0
-    lc = LineCollection(segs, cmap="viridis", norm=LogNorm(vmin=lo, vmax=max(hi, lo * 1.01)))
-    lc.set_array(curv[:-1])
-    lc.set_linewidth(2.0)
-    ax_path.add_collection(lc)
-    ax_path.autoscale()
+    lc = lib.coloured_path(ax_path, xs, ys, curv, LogNorm(vmin=lo, vmax=max(hi, lo * 1.01)))
     ax_path.set_aspect("equal", adjustable="datalim")
     ax_path.set_xlabel("x [mm]")
     ax_path.set_ylabel("y [mm]")
@@ -103,18 +94,6 @@ MODE_COLOURS = {"direct": "0.45", "paper": "tab:orange", "humanized": "tab:red",
                 "path": "tab:blue"}
 
 
-def tcp_speed(log, half=4):
-    """Measured TCP speed [m/s]: central difference over 2*half ticks (sensor noise out)."""
-    t, x, y = log["t_s"], log["tcp_x_m"], log["tcp_y_m"]
-    n = len(t)
-    v = []
-    for i in range(n):
-        a, b = max(0, i - half), min(n - 1, i + half)
-        dt = t[b] - t[a]
-        v.append(math.hypot(x[b] - x[a], y[b] - y[a]) / dt if dt > 0 else 0.0)
-    return v
-
-
 def read_target(path):
     xs, ys = [], []
     with open(path, newline="") as f:
@@ -141,7 +120,7 @@ def plot_tracking(pattern, persona, logs, target_path, k_v, out_path):
             direct = log
         ax_path.plot([x * 1e3 for x in log["tcp_x_m"]], [y * 1e3 for y in log["tcp_y_m"]],
                      color=colour, lw=0.9, label=mode)
-        ax_t.plot(log["t_s"], tcp_speed(log), color=colour, lw=0.9, label=f"TCP speed, {mode}")
+        ax_t.plot(log["t_s"], lib.tcp_speed(log), color=colour, lw=0.9, label=f"TCP speed, {mode}")
     if direct is not None:
         v_in = [k_v * math.hypot(a, b) for a, b in zip(direct["joy_vx"], direct["joy_vy"])]
         ax_t.plot(direct["t_s"], v_in, color="k", lw=0.6, ls=":",

@@ -6,6 +6,7 @@
 
 #include "analysis/beta.hpp"
 #include "app/link_activator.hpp"
+#include "app/status_line.hpp"
 #include "control/kinematics.hpp"
 #include "firmware/csv_logger.hpp"
 #include "platform/clock.hpp"
@@ -120,10 +121,25 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     link.deactivate();
     return summary;
   }
+  // Telemetry and the status line hang off the logger's observer: never the tick's thread.
+  std::unique_ptr<TelemetrySender> telemetry;
+  if (options.telemetry.enabled()) {
+    telemetry = std::make_unique<TelemetrySender>(config.model, options.telemetry);
+    if (!telemetry->open(error)) {
+      summary.error = error;
+      link.deactivate();
+      return summary;
+    }
+  }
+  TelemetrySender* tele = telemetry.get();
+  StatusLine status(options.status_line, config.model);
   PathCollector path;
   const control::Cr10Model& model = config.model;
   std::FILE* notices = options.notices;
-  logger.set_observer([&path, &model, notices](const firmware::TickRecord& r) {
+  logger.set_observer([&path, &model, notices, tele, &status](const firmware::TickRecord& r) {
+    if (tele != nullptr) {
+      tele->offer(r);
+    }
     // Operator notices: each new fault cause once, and a refused re-arm once per refusal.
     if (notices != nullptr) {
       const double t = static_cast<double>(r.t_ns) * 1e-9;
@@ -131,12 +147,14 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
       for (unsigned b = 0; b < firmware::kFaultBitCount; ++b) {
         const std::uint32_t bit = 1U << b;
         if ((new_faults & bit) != 0U) {
+          status.interrupt();
           std::fprintf(notices, "cr10-teleop: %.3f s: FAULT %s: %s\n", t, firmware::fault_name(bit),
                        firmware::fault_text(bit));
         }
       }
       const bool refused = (r.events & firmware::kEventRearmRefused) != 0U;
       if (refused && !path.refused_prev) {
+        status.interrupt();
         std::fprintf(notices,
                      "cr10-teleop: %.3f s: re-arm refused: the arm moves or is off its hold "
                      "(measured); release and press the deadman again once it is still\n",
@@ -144,6 +162,7 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
       }
       path.refused_prev = refused;
     }
+    status.update(r);
     path.faults_prev = r.faults;
     control::Vec6 q;
     for (int i = 0; i < control::kJoints; ++i) {
@@ -280,6 +299,11 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   }
   activator.reset();  // waits for an activation in progress: deactivate() comes after it
   logger.stop();
+  if (telemetry) {
+    telemetry->stop();
+    summary.telemetry = telemetry->stats();
+  }
+  status.finish();  // the summary starts on a line of its own
   link.deactivate();
   summary.log_rows = logger.rows_written();
   summary.log_error = logger.error();
@@ -381,6 +405,14 @@ void print_summary(const RunSummary& s, std::FILE* out) {
   }
   if (!s.stop_error.empty()) {
     std::fprintf(out, "STOP FAILED      %s\n", s.stop_error.c_str());
+  }
+  if (s.telemetry.enabled) {
+    const TelemetryStats& t = s.telemetry;
+    std::fprintf(
+        out, "telemetry        %s: %llu sent of %llu (ring drops %llu, send errors %llu)\n",
+        t.target.c_str(), static_cast<unsigned long long>(t.sent),
+        static_cast<unsigned long long>(t.offered), static_cast<unsigned long long>(t.ring_drops),
+        static_cast<unsigned long long>(t.send_errors));
   }
   if (!s.log_path.empty()) {
     if (s.log_error.empty()) {

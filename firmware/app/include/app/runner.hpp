@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "app/telemetry.hpp"
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
 #include "hal/joystick.hpp"
@@ -33,6 +34,11 @@ struct RunOptions {
   //! Where operator notices go (each new fault cause, a refused re-arm); nullptr: nowhere.
   //! Written by the logger's thread in real-time runs, never by the tick.
   std::FILE* notices = nullptr;
+  //! Live telemetry (app/telemetry.hpp); off unless options.telemetry.target.port is set.
+  TelemetryOptions telemetry{};
+  //! Where the status line is drawn (a terminal, app/status_line.hpp); nullptr: none. Written
+  //! by the logger's thread in real-time runs, never by the tick.
+  std::FILE* status_line = nullptr;
 };
 
 struct RunSummary {
@@ -64,9 +70,10 @@ struct RunSummary {
   double stop_time_s = 0.0;            //!< stop request -> commanded motion at rest [s]
   std::string log_path;                //!< the run log ("" = none)
   std::uint64_t log_rows = 0;          //!< rows written to the run log
-  std::string log_error;   //!< first write error of the run log ("" = none); exit code 1
-  std::string stop_error;  //!< the controlled stop did not complete ("" = it did); exit 1
-  std::string error;       //!< set when the run could not start
+  std::string log_error;     //!< first write error of the run log ("" = none); exit code 1
+  std::string stop_error;    //!< the controlled stop did not complete ("" = it did); exit 1
+  std::string error;         //!< set when the run could not start
+  TelemetryStats telemetry;  //!< live telemetry counts (enabled = false: none)
 };
 
 //! Runs a session. `joystick` and `link` must be init()ed; the link is activate()d here.
