@@ -127,3 +127,15 @@ TEST_CASE("a duplicated key or a model_file directory exits 2 with file:line", "
   CHECK_THAT(d.err, Catch::Matchers::Contains("dir_model.yaml:2: model_file: '"));
   CHECK_THAT(d.err, Catch::Matchers::Contains("model_dir' is a directory"));
 }
+
+TEST_CASE("--mode path with shaping.arithmetic q16 exits 2 naming both; other modes run", "[cli]") {
+  const std::string config = write_file("q16.yaml", "shaping:\n  arithmetic: q16\n");
+  const Run r = run("--config '" + config + "' --mode path" + kShort);
+  INFO(r.err);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Catch::Matchers::Contains("--mode path"));
+  CHECK_THAT(r.err, Catch::Matchers::Contains("q16"));
+  const Run ok = run("--config '" + config + "' --mode paper" + kShort);
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
+}
