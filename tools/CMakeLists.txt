@@ -5,6 +5,7 @@ add_library(analysis STATIC
   analysis/src/metrics.cpp
   analysis/src/motion_set.cpp
   analysis/src/operator_metrics.cpp
+  analysis/src/polyline_distance.cpp
   analysis/src/reference_inputs.cpp
   analysis/src/report.cpp
   analysis/src/run_log.cpp

@@ -2,6 +2,11 @@
 // of the executed TCP path (log-log OLS with R² and N, nonlinear fit as sensitivity), torque-rate
 // sums as the paper prints them plus the sum of per-joint RMS, path fidelity, limit activity and
 // end-to-end latency. Output: an aligned text table, --csv or --json.
+//
+// SIGINT and SIGTERM stop the reading or the computing within about a second (the analysis asks
+// a flag set by the handler) and exit 130 without writing a table.
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -12,6 +17,20 @@
 #include "analysis/metrics.hpp"
 #include "analysis/report.hpp"
 #include "analysis/run_log.hpp"
+
+namespace {
+
+constexpr int kExitInterrupted = 130;  // 128 + SIGINT, as a shell reports an interrupted command
+
+// Set by SIGINT/SIGTERM; a lock-free atomic store is async-signal-safe.
+std::atomic<bool> g_interrupted{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+void on_signal(int /*signum*/) {
+  g_interrupted.store(true);
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App cli{
@@ -35,6 +54,10 @@ int main(int argc, char** argv) {
                  "Savitzky-Golay window [samples] for dtau/dt (0: central differences)")
       ->check(CLI::Range(0, 101))
       ->capture_default_str();
+  cli.footer(
+      "Exit codes: 0 done, 1 a log could not be read, 2 bad arguments, 130 interrupted by\n"
+      "SIGINT or SIGTERM while reading or computing (stderr names the log and the phase; no\n"
+      "table is written).");
   try {
     cli.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -47,11 +70,25 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cr10-analyze: --csv and --json exclude each other\n");
     return 2;
   }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const cr10::analysis::CancelCheck cancel = cr10::analysis::cancel_on(g_interrupted);
+  mo.cancel = cancel;
+  const auto interrupted = [&](const char* phase, const std::string& path, std::size_t done) {
+    std::fprintf(stderr, "cr10-analyze: interrupted while %s %s (%zu of %zu logs done); no table\n",
+                 phase, path.c_str(), done, logs.size());
+    return kExitInterrupted;
+  };
   std::vector<cr10::analysis::NamedRun> runs;
   for (const std::string& path : logs) {
     cr10::analysis::RunLog log;
     std::string error;
-    if (!cr10::analysis::load_run_log(path, log, error)) {
+    const cr10::analysis::LogReadResult read =
+        cr10::analysis::read_run_log_file(path, log, error, cancel);
+    if (read == cr10::analysis::LogReadResult::kCancelled) {
+      return interrupted("reading", path, runs.size());
+    }
+    if (read != cr10::analysis::LogReadResult::kOk) {
       std::fprintf(stderr, "cr10-analyze: %s\n", error.c_str());
       return 1;
     }
@@ -62,6 +99,9 @@ int main(int argc, char** argv) {
     run.name = path;
     run.mode = log.mode;
     run.metrics = cr10::analysis::compute_run_metrics(log, mo);
+    if (run.metrics.cancelled) {
+      return interrupted("computing the metrics of", path, runs.size());
+    }
     runs.push_back(std::move(run));
   }
   if (csv) {

@@ -2,6 +2,9 @@
 // one shaping mode, N repetitions, each on a plant with its own seed (sensor noise and servo lag
 // variation differ per repetition; the operator input is the same). One run log per repetition
 // and one summary line each (docs/evaluation.md for the metrics).
+//
+// SIGINT and SIGTERM end a repetition's run with a controlled stop (its log holds the rows up to
+// the stop), or stop the reading or computing of its metrics within about a second, and exit 130.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -23,7 +26,11 @@ static_assert(cr10::analysis::kBetaTrim == cr10::app::kBetaTrimFraction);
 
 namespace {
 
+constexpr int kExitInterrupted = 130;  // 128 + SIGINT, as a shell reports an interrupted command
+
+// Set by SIGINT/SIGTERM; a lock-free atomic store is async-signal-safe.
 std::atomic<bool> g_stop{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
 
 void on_signal(int /*signum*/) {
   g_stop.store(true);
@@ -59,6 +66,11 @@ int main(int argc, char** argv) {
   cli.add_option("--out-dir", out_dir, "directory of the run logs")->capture_default_str();
   cli.add_option("--name", name, "log file prefix (default: the session file name)");
   cli.add_option("--config", config_path, "YAML configuration")->check(CLI::ExistingFile);
+  cli.footer(
+      "Exit codes: 0 done, 1 run-time failure (link, log), 2 bad arguments or configuration,\n"
+      "3 a repetition ended in FAULT, 130 interrupted by SIGINT or SIGTERM (the run of the\n"
+      "current repetition ends with a controlled stop and is not analyzed; reading and\n"
+      "computing the metrics stop within about a second; stderr says what was interrupted).");
   try {
     cli.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -107,8 +119,17 @@ int main(int argc, char** argv) {
 
   cr10::analysis::MetricsOptions mo;
   mo.k_v_mps = config.core.k_v_mps;
+  mo.cancel = cr10::analysis::cancel_on(g_stop);
+  const auto interrupted = [](const char* what, int r, const std::string& log_path) {
+    std::fprintf(stderr, "cr10-replay: interrupted %s repetition %d%s%s\n", what, r,
+                 log_path.empty() ? "" : ", log ", log_path.c_str());
+    return kExitInterrupted;
+  };
   int failures = 0;
-  for (int r = 0; r < reps && !g_stop.load(); ++r) {
+  for (int r = 0; r < reps; ++r) {
+    if (g_stop.load()) {
+      return interrupted("before", r, "");
+    }
     const std::uint64_t rep_seed = seed + static_cast<std::uint64_t>(r);
     std::string error;
     cr10::app::LinkSource link;
@@ -121,6 +142,10 @@ int main(int argc, char** argv) {
     if (!cr10::app::make_joystick(joystick_spec, config, seed, link, joystick, error)) {
       std::fprintf(stderr, "cr10-replay: %s: %s\n", joystick_spec.c_str(), error.c_str());
       return 1;
+    }
+    if (g_stop.load()) {
+      joystick.joystick->shutdown();
+      return interrupted("while loading the input of", r, "");
     }
     const std::string log_path = (std::filesystem::path(out_dir) /
                                   (name + "-" + mode_name + "-rep" + std::to_string(r) + ".csv"))
@@ -139,16 +164,29 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "cr10-replay: repetition %d: %s\n", r, summary.error.c_str());
       return 1;
     }
+    if (g_stop.load()) {
+      // The run ended with a controlled stop (the log holds the rows up to it): metrics of a
+      // cut session would look like those of a whole one, so there are none.
+      return interrupted("while running (arm stopped, not analyzed)", r, log_path);
+    }
     cr10::analysis::NamedRun run;
     run.name = log_path;
     run.rep = r;
     cr10::analysis::RunLog log;
-    if (!cr10::analysis::load_run_log(log_path, log, error)) {
+    const cr10::analysis::LogReadResult read =
+        cr10::analysis::read_run_log_file(log_path, log, error, mo.cancel);
+    if (read == cr10::analysis::LogReadResult::kCancelled) {
+      return interrupted("while reading the log of", r, log_path);
+    }
+    if (read != cr10::analysis::LogReadResult::kOk) {
       std::fprintf(stderr, "cr10-replay: %s\n", error.c_str());
       return 1;
     }
     run.mode = log.mode;
     run.metrics = cr10::analysis::compute_run_metrics(log, mo);
+    if (run.metrics.cancelled) {
+      return interrupted("while computing the metrics of", r, log_path);
+    }
     std::fprintf(stdout, "rep %d seed %llu: %s%s\n", r, static_cast<unsigned long long>(rep_seed),
                  cr10::analysis::summary_line(run).c_str(),
                  summary.final_state == cr10::firmware::CoreState::kFault ? " [FAULT]" : "");

@@ -10,7 +10,7 @@
 
 #include "jitter_stats.hpp"
 
-using namespace cr10::analysis;
+using namespace cr10::jitter;
 
 namespace {
 
@@ -50,7 +50,7 @@ TEST_CASE("nearest-rank percentiles of known samples", "[jitter]") {
   }
   std::mt19937_64 rng(11);
   std::shuffle(v.begin(), v.end(), rng);
-  const LatencyStats s = latency_stats(v);
+  const SampleStats s = sample_stats(v);
   CHECK(s.count == 1000U);
   CHECK(s.min_ns == 1);
   CHECK(s.p50_ns == 500);   // ceil(0.5 * 1000) = 500th value
@@ -65,7 +65,7 @@ TEST_CASE("nearest-rank percentiles of known samples", "[jitter]") {
   CHECK(percentile_sorted(sorted, 1.0) == 30);
   CHECK(percentile_sorted(sorted, 7.0) == 30);  // clamped
   CHECK(percentile_sorted({}, 0.5) == 0);
-  CHECK(latency_stats({}).count == 0U);
+  CHECK(sample_stats({}).count == 0U);
 }
 
 TEST_CASE("histogram percentiles agree with exact percentiles to one bucket", "[jitter]") {
@@ -78,7 +78,7 @@ TEST_CASE("histogram percentiles agree with exact percentiles to one bucket", "[
     samples.push_back(ns);
     h.add(ns);
   }
-  const LatencyStats exact = latency_stats(samples);
+  const SampleStats exact = sample_stats(samples);
   CHECK(h.total() == 20000U);
   for (const double q : {0.5, 0.9, 0.99, 0.999}) {
     std::vector<std::int64_t> sorted = samples;

@@ -4,22 +4,11 @@
 #include <cmath>
 #include <limits>
 
+#include "analysis/polyline_distance.hpp"
 #include "analysis/savitzky_golay.hpp"
 
 namespace cr10::analysis {
 namespace {
-
-// Distance from p to the segment a-b.
-double point_segment_distance(double px, double py, double ax, double ay, double bx, double by) {
-  const double dx = bx - ax;
-  const double dy = by - ay;
-  const double len2 = dx * dx + dy * dy;
-  double u = 0.0;
-  if (len2 > 0.0) {
-    u = std::clamp(((px - ax) * dx + (py - ay) * dy) / len2, 0.0, 1.0);
-  }
-  return std::hypot(px - (ax + u * dx), py - (ay + u * dy));
-}
 
 // dy/dt on the samples [first, last]: central differences on the time stamps, one-sided at the
 // ends of the window.
@@ -132,7 +121,67 @@ TorqueRateMetrics torque_rate_metrics(const std::vector<double>& t_s,
 PathFidelity path_fidelity(const std::vector<double>& t_s, const std::vector<double>& x_m,
                            const std::vector<double>& y_m, const std::vector<double>& joy_vx,
                            const std::vector<double>& joy_vy, double k_v_mps,
-                           const MotionWindow& window) {
+                           const MotionWindow& window, const CancelCheck& cancel) {
+  PathFidelity f;
+  const std::size_t n = t_s.size();
+  if (!window.found || window.last >= n || x_m.size() != n || y_m.size() != n ||
+      joy_vx.size() != n || joy_vy.size() != n || !std::isfinite(k_v_mps)) {
+    return f;
+  }
+  std::size_t onset = window.first;
+  while (onset > 0 && (joy_vx[onset] != 0.0 || joy_vy[onset] != 0.0)) {
+    --onset;
+  }
+  f.onset = onset;
+  std::vector<double> ix;
+  std::vector<double> iy;
+  ix.reserve(n - onset);
+  iy.reserve(n - onset);
+  double px = x_m[onset];
+  double py = y_m[onset];
+  ix.push_back(px);
+  iy.push_back(py);
+  bool finite = std::isfinite(px) && std::isfinite(py);
+  for (std::size_t k = onset + 1; k < n; ++k) {
+    const double dt = t_s[k] - t_s[k - 1];
+    px += k_v_mps * joy_vx[k - 1] * dt;
+    py += k_v_mps * joy_vy[k - 1] * dt;
+    ix.push_back(px);
+    iy.push_back(py);
+  }
+  finite = finite && std::isfinite(px) && std::isfinite(py);  // a NaN or Inf stays to the end
+  for (std::size_t i = window.first; i <= window.last && finite; ++i) {
+    finite = std::isfinite(x_m[i]) && std::isfinite(y_m[i]);
+  }
+  if (!finite) {
+    // The index needs finite boxes; the brute force defines what a NaN does to the minimum.
+    return path_fidelity_brute_force(t_s, x_m, y_m, joy_vx, joy_vy, k_v_mps, window);
+  }
+  const PolylineDistance intended(std::move(ix), std::move(iy));
+  double sum = 0.0;
+  std::size_t count = 0;
+  std::size_t hint = window.first - onset;  // the intended point of the same tick
+  for (std::size_t i = window.first; i <= window.last; ++i) {
+    if ((i - window.first) % kCancelCheckInterval == 0 && cancel_requested(cancel)) {
+      f.cancelled = true;
+      return f;
+    }
+    const double best = intended.distance(x_m[i], y_m[i], hint);
+    sum += best;
+    f.max_m = std::max(f.max_m, best);
+    ++count;
+  }
+  f.mean_m = count > 0 ? sum / static_cast<double>(count) : 0.0;
+  f.ok = count > 0;
+  return f;
+}
+
+PathFidelity path_fidelity_brute_force(const std::vector<double>& t_s,
+                                       const std::vector<double>& x_m,
+                                       const std::vector<double>& y_m,
+                                       const std::vector<double>& joy_vx,
+                                       const std::vector<double>& joy_vy, double k_v_mps,
+                                       const MotionWindow& window) {
   PathFidelity f;
   const std::size_t n = t_s.size();
   if (!window.found || window.last >= n || x_m.size() != n || y_m.size() != n ||
@@ -168,7 +217,7 @@ PathFidelity path_fidelity(const std::vector<double>& t_s, const std::vector<dou
     }
     for (std::size_t k = 1; k < ix.size(); ++k) {
       best = std::min(best,
-                      point_segment_distance(x_m[i], y_m[i], ix[k - 1], iy[k - 1], ix[k], iy[k]));
+                      point_segment_distance_m(x_m[i], y_m[i], ix[k - 1], iy[k - 1], ix[k], iy[k]));
     }
     sum += best;
     f.max_m = std::max(f.max_m, best);
@@ -200,6 +249,11 @@ LatencyStats latency_stats(const std::vector<double>& latency_ns) {
 
 RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options) {
   RunMetrics m;
+  // Asked between the stages; the long ones (fidelity, lag) also ask inside.
+  const auto stop = [&] {
+    m.cancelled = m.cancelled || cancel_requested(options.cancel);
+    return m.cancelled;
+  };
   const std::size_t n = log.size();
   std::size_t limited = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -228,6 +282,9 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
         std::hypot(log.tcp_x_m[i] - log.tcp_x_m[i - 1], log.tcp_y_m[i] - log.tcp_y_m[i - 1]);
   }
   m.mean_speed_mps = m.completion_time_s > 0.0 ? m.path_length_m / m.completion_time_s : 0.0;
+  if (stop()) {
+    return m;
+  }
 
   BetaOptions bo;
   bo.speed_threshold = options.speed_threshold_mps;
@@ -235,6 +292,9 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
   bo.nonlinear = true;
   const std::vector<double> t = slice(log.t_s, a, b);
   m.beta = estimate_beta(t, slice(log.tcp_x_m, a, b), slice(log.tcp_y_m, a, b), bo);
+  if (stop()) {
+    return m;
+  }
   std::vector<double> vx(t.size());
   std::vector<double> vy(t.size());
   for (std::size_t i = a; i <= b; ++i) {
@@ -242,17 +302,32 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
     vy[i - a] = options.k_v_mps * log.joy_vy[i];
   }
   m.beta_input = estimate_beta_from_velocity(t, vx, vy, bo);
+  if (stop()) {
+    return m;
+  }
   m.torque = torque_rate_metrics(log.t_s, log.tau_nm, a, b, options.torque_sg_window);
+  if (stop()) {
+    return m;
+  }
   m.fidelity = path_fidelity(log.t_s, log.tcp_x_m, log.tcp_y_m, log.joy_vx, log.joy_vy,
-                             options.k_v_mps, m.motion);
+                             options.k_v_mps, m.motion, options.cancel);
+  if (m.fidelity.cancelled || stop()) {
+    m.cancelled = true;
+    return m;
+  }
   m.effort = operator_effort(log.t_s, log.joy_vx, log.joy_vy, a, b);
+  if (stop()) {
+    return m;
+  }
   std::vector<double> cmd_x(n);
   std::vector<double> cmd_y(n);
   for (std::size_t i = 0; i < n; ++i) {
     cmd_x[i] = options.k_v_mps * log.joy_vx[i];
     cmd_y[i] = options.k_v_mps * log.joy_vy[i];
   }
-  m.lag = command_lag(log.t_s, cmd_x, cmd_y, log.tcp_x_m, log.tcp_y_m, a, b);
+  m.lag =
+      command_lag(log.t_s, cmd_x, cmd_y, log.tcp_x_m, log.tcp_y_m, a, b, 1.0, 17, options.cancel);
+  m.cancelled = m.lag.cancelled;
   return m;
 }
 

@@ -90,7 +90,7 @@ OperatorEffort operator_effort(const std::vector<double>& t_s, const std::vector
 CommandLag command_lag(const std::vector<double>& t_s, const std::vector<double>& vx_mps,
                        const std::vector<double>& vy_mps, const std::vector<double>& tcp_x_m,
                        const std::vector<double>& tcp_y_m, std::size_t first, std::size_t last,
-                       double max_lag_s, int sg_window) {
+                       double max_lag_s, int sg_window, const CancelCheck& cancel) {
   CommandLag c;
   const std::size_t n_all = t_s.size();
   if (vx_mps.size() != n_all || vy_mps.size() != n_all || tcp_x_m.size() != n_all ||
@@ -115,6 +115,10 @@ CommandLag command_lag(const std::vector<double>& t_s, const std::vector<double>
   const std::size_t m = t.size() - max_k;
   std::vector<double> corr(max_k + 1, 0.0);
   for (std::size_t k = 0; k <= max_k; ++k) {
+    if (cancel_requested(cancel)) {
+      c.cancelled = true;
+      return c;
+    }
     double dot = 0.0;
     double nu = 0.0;
     double nw = 0.0;

@@ -1,136 +1,275 @@
 #include "analysis/run_log.hpp"
 
+#include <array>
 #include <fstream>
 #include <istream>
+#include <optional>
+#include <string_view>
 
 namespace cr10::analysis {
+namespace {
 
-bool parse_run_log(std::istream& in, RunLog& out, CsvError& error) {
-  const std::optional<CsvTable> table = read_csv(in, error);
-  if (!table) {
-    return false;
+// The numeric columns, in the order their errors are reported.
+struct Numeric {
+  const char* name;
+  bool measured;  // may be "nan" in a FAULT with invalid feedback: the row is left out
+};
+constexpr std::array<Numeric, 17> kNumeric = {{
+    {"t_s", false},
+    {"joy_vx", false},
+    {"joy_vy", false},
+    {"curvature", false},
+    {"gain", false},
+    {"cmd_vx_mps", false},
+    {"cmd_vy_mps", false},
+    {"tcp_x_m", true},
+    {"tcp_y_m", true},
+    {"latency_ns", false},
+    {"tau1_nm", true},
+    {"tau2_nm", true},
+    {"tau3_nm", true},
+    {"tau4_nm", true},
+    {"tau5_nm", true},
+    {"tau6_nm", true},
+    {"limit_flags", false},
+}};
+constexpr std::size_t kFlagsColumn = 16;
+
+std::array<std::vector<double>*, kNumeric.size() - 1> destinations(RunLog& out) {
+  return {&out.t_s,       &out.joy_vx,     &out.joy_vy,     &out.curvature,
+          &out.gain,      &out.cmd_vx_mps, &out.cmd_vy_mps, &out.tcp_x_m,
+          &out.tcp_y_m,   &out.latency_ns, &out.tau_nm[0],  &out.tau_nm[1],
+          &out.tau_nm[2], &out.tau_nm[3],  &out.tau_nm[4],  &out.tau_nm[5]};
+}
+
+bool is_blank(char c) {
+  return c == ' ' || c == '\t' || c == '\r';
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && is_blank(s.front())) {
+    s.remove_prefix(1);
   }
-  out = RunLog{};
-  out.warnings = table->warnings();
-  struct Numeric {
-    const char* name;
-    std::vector<double>* dest;
-    bool measured;  // may be "nan" in a FAULT with invalid feedback: the row is left out
-  };
-  const Numeric columns[] = {
-      {"t_s", &out.t_s, false},
-      {"joy_vx", &out.joy_vx, false},
-      {"joy_vy", &out.joy_vy, false},
-      {"curvature", &out.curvature, false},
-      {"gain", &out.gain, false},
-      {"cmd_vx_mps", &out.cmd_vx_mps, false},
-      {"cmd_vy_mps", &out.cmd_vy_mps, false},
-      {"tcp_x_m", &out.tcp_x_m, true},
-      {"tcp_y_m", &out.tcp_y_m, true},
-      {"latency_ns", &out.latency_ns, false},
-      {"tau1_nm", &out.tau_nm[0], true},
-      {"tau2_nm", &out.tau_nm[1], true},
-      {"tau3_nm", &out.tau_nm[2], true},
-      {"tau4_nm", &out.tau_nm[3], true},
-      {"tau5_nm", &out.tau_nm[4], true},
-      {"tau6_nm", &out.tau_nm[5], true},
-      {"limit_flags", nullptr, false},
-  };
-  std::vector<std::size_t> cols;
-  for (const Numeric& c : columns) {
-    const std::optional<std::size_t> col = table->column(c.name);
-    if (!col) {
-      error = {table->header_line(), "missing column '" + std::string(c.name) + "'"};
-      return false;
+  while (!s.empty() && is_blank(s.back())) {
+    s.remove_suffix(1);
+  }
+  return s;
+}
+
+// Splits a line into trimmed fields (views into the line), as read_csv does.
+void split(std::string_view line, std::vector<std::string_view>& fields) {
+  fields.clear();
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    const std::string_view f =
+        comma == std::string_view::npos ? line.substr(start) : line.substr(start, comma - start);
+    fields.push_back(trim(f));
+    if (comma == std::string_view::npos) {
+      break;
     }
-    cols.push_back(*col);
+    start = comma + 1;
   }
-  // Rows kept: every numeric field finite; a non-finite measured field leaves the row out.
-  std::vector<std::size_t> keep;
-  keep.reserve(table->rows());
+}
+
+}  // namespace
+
+// One pass over the stream, keeping only the columns the metrics use (a 10^6-row log of 80
+// columns is 0.6 GB of text; a table of every cell would be several GB). The errors are those of
+// read_csv followed by the column checks, in the same order of precedence: a structural error
+// anywhere (field count, header) before a missing column, before the first bad number, before
+// too few rows, before t_s not increasing, before a missing state or mode column, before a bad
+// limit_flags value. So the first error of each later kind is remembered while the pass goes on.
+LogReadResult read_run_log(std::istream& in, RunLog& out, CsvError& error,
+                           const CancelCheck& cancel) {
+  out = RunLog{};
+  std::string raw;
+  std::size_t line_no = 0;
+  std::size_t header_line = 0;
+  bool have_header = false;
+  std::vector<std::string_view> fields;
+  std::size_t width = 0;
+  std::array<std::size_t, kNumeric.size()> cols{};
+  std::optional<CsvError> missing;  // a missing numeric column
+  std::optional<std::size_t> state_col;
+  std::optional<std::size_t> mode_col;
+  std::optional<CsvError> bad_number;
+  std::optional<CsvError> not_increasing;
+  std::optional<CsvError> bad_flags;
+  std::string first_mode;  // mode of the first kept row
   std::size_t left_out = 0;
-  for (std::size_t r = 0; r < table->rows(); ++r) {
+  const auto dest = destinations(out);
+  while (std::getline(in, raw)) {
+    ++line_no;
+    if (line_no % kCancelCheckInterval == 0 && cancel_requested(cancel)) {
+      error = {line_no, "cancelled"};
+      return LogReadResult::kCancelled;
+    }
+    const bool has_line_end = !in.eof();
+    const std::string_view line = trim(raw);
+    if (line.empty() || line.front() == '#') {
+      continue;
+    }
+    split(line, fields);
+    if (!have_header) {
+      for (std::size_t i = 0; i < fields.size(); ++i) {
+        if (fields[i].empty()) {
+          error = {line_no, "header: column " + std::to_string(i + 1) + " has no name"};
+          return LogReadResult::kFailed;
+        }
+        for (std::size_t j = 0; j < i; ++j) {
+          if (fields[j] == fields[i]) {
+            error = {line_no, "header: duplicate column '" + std::string(fields[i]) + "'"};
+            return LogReadResult::kFailed;
+          }
+        }
+      }
+      width = fields.size();
+      header_line = line_no;
+      have_header = true;
+      const auto find = [&](std::string_view name) -> std::optional<std::size_t> {
+        for (std::size_t i = 0; i < fields.size(); ++i) {
+          if (fields[i] == name) {
+            return i;
+          }
+        }
+        return std::nullopt;
+      };
+      for (std::size_t k = 0; k < kNumeric.size() && !missing; ++k) {
+        const std::optional<std::size_t> c = find(kNumeric[k].name);
+        if (!c) {
+          missing = CsvError{line_no, "missing column '" + std::string(kNumeric[k].name) + "'"};
+        } else {
+          cols[k] = *c;
+        }
+      }
+      state_col = find("state");
+      mode_col = find("mode");
+      continue;
+    }
+    if (fields.size() != width && !has_line_end) {
+      out.warnings.push_back("line " + std::to_string(line_no) + ": last line cut (" +
+                             std::to_string(fields.size()) + " of " + std::to_string(width) +
+                             " fields, no line end): left out");
+      break;
+    }
+    if (fields.size() != width) {
+      error = {line_no, "expected " + std::to_string(width) + " fields, found " +
+                            std::to_string(fields.size())};
+      return LogReadResult::kFailed;
+    }
+    if (missing || bad_number) {
+      continue;  // only the structure is still checked
+    }
+    std::array<double, kNumeric.size()> v{};
     bool row_ok = true;
-    for (std::size_t k = 0; k < cols.size(); ++k) {
-      const std::string_view cell = table->cell(r, cols[k]);
-      double v = 0.0;
-      if (parse_double(cell, v)) {
+    for (std::size_t k = 0; k < kNumeric.size() && !bad_number; ++k) {
+      const std::string_view cell = fields[cols[k]];
+      if (parse_double(cell, v[k])) {
         continue;
       }
-      if (columns[k].measured && is_nonfinite_number(cell)) {
+      if (kNumeric[k].measured && is_nonfinite_number(cell)) {
         row_ok = false;
         continue;
       }
-      error = {table->line(r), "column '" + std::string(columns[k].name) + "': '" +
-                                   std::string(cell) + "' is not a finite number"};
-      return false;
+      bad_number = CsvError{line_no, "column '" + std::string(kNumeric[k].name) + "': '" +
+                                         std::string(cell) + "' is not a finite number"};
     }
-    if (row_ok) {
-      keep.push_back(r);
-    } else {
+    if (bad_number) {
+      continue;
+    }
+    if (!row_ok) {
       ++left_out;
+      continue;
     }
+    if (!not_increasing && !out.t_s.empty() && !(v[0] > out.t_s.back())) {
+      not_increasing = CsvError{line_no, "column 't_s' does not strictly increase"};
+    }
+    for (std::size_t k = 0; k < dest.size(); ++k) {
+      dest[k]->push_back(v[k]);
+    }
+    const double flags = v[kFlagsColumn];
+    if (!bad_flags && (flags < 0.0 || flags > 4294967295.0)) {
+      bad_flags = CsvError{line_no, "limit_flags out of range"};
+    }
+    out.limit_flags.push_back(bad_flags ? 0U : static_cast<std::uint32_t>(flags));
+    if (state_col && mode_col) {
+      const bool active = fields[*state_col] == "ACTIVE";
+      out.active.push_back(active ? 1 : 0);
+      if (out.mode.empty() && active) {
+        out.mode = std::string(fields[*mode_col]);
+      }
+      if (out.t_s.size() == 1) {
+        first_mode = std::string(fields[*mode_col]);
+      }
+    }
+  }
+  if (in.bad()) {
+    error = {line_no, "read error"};
+    return LogReadResult::kFailed;
+  }
+  if (!have_header) {
+    error = {line_no == 0 ? 1 : line_no, "empty input: no header line"};
+    return LogReadResult::kFailed;
+  }
+  if (missing) {
+    error = *missing;
+    return LogReadResult::kFailed;
+  }
+  if (bad_number) {
+    error = *bad_number;
+    return LogReadResult::kFailed;
   }
   if (left_out > 0) {
     out.warnings.push_back(std::to_string(left_out) +
                            " rows with non-finite measured values (invalid robot feedback) "
                            "left out");
   }
-  std::vector<double> flags;
-  for (std::size_t k = 0; k < cols.size(); ++k) {
-    std::vector<double>& dest = columns[k].dest != nullptr ? *columns[k].dest : flags;
-    dest.resize(keep.size());
-    for (std::size_t i = 0; i < keep.size(); ++i) {
-      (void)parse_double(table->cell(keep[i], cols[k]), dest[i]);
-    }
+  if (out.t_s.size() < 2) {
+    error = CsvError{header_line, "a run log needs at least 2 rows"};
+    return LogReadResult::kFailed;
   }
-  if (keep.size() < 2) {
-    error = CsvError{table->header_line(), "a run log needs at least 2 rows"};
-    return false;
+  if (not_increasing) {
+    error = *not_increasing;
+    return LogReadResult::kFailed;
   }
-  for (std::size_t i = 1; i < keep.size(); ++i) {
-    if (!(out.t_s[i] > out.t_s[i - 1])) {
-      error = {table->line(keep[i]), "column 't_s' does not strictly increase"};
-      return false;
-    }
+  if (!state_col || !mode_col) {
+    error = CsvError{header_line, "missing column state or mode"};
+    return LogReadResult::kFailed;
   }
-  const std::optional<std::size_t> state = table->column("state");
-  const std::optional<std::size_t> mode = table->column("mode");
-  if (!state || !mode) {
-    error = CsvError{table->header_line(), "missing column state or mode"};
-    return false;
-  }
-  out.limit_flags.resize(flags.size());
-  out.active.resize(flags.size());
-  for (std::size_t i = 0; i < flags.size(); ++i) {
-    if (flags[i] < 0.0 || flags[i] > 4294967295.0) {
-      error = CsvError{table->line(keep[i]), "limit_flags out of range"};
-      return false;
-    }
-    out.limit_flags[i] = static_cast<std::uint32_t>(flags[i]);
-    out.active[i] = table->cell(keep[i], *state) == "ACTIVE" ? 1 : 0;
-    if (out.mode.empty() && out.active[i] != 0) {
-      out.mode = std::string(table->cell(keep[i], *mode));
-    }
+  if (bad_flags) {
+    error = *bad_flags;
+    return LogReadResult::kFailed;
   }
   if (out.mode.empty()) {
-    out.mode = std::string(table->cell(keep[0], *mode));
+    out.mode = first_mode;
   }
-  return true;
+  return LogReadResult::kOk;
 }
 
-bool load_run_log(const std::string& path, RunLog& out, std::string& error) {
+LogReadResult read_run_log_file(const std::string& path, RunLog& out, std::string& error,
+                                const CancelCheck& cancel) {
   std::ifstream in(path);
   if (!in) {
     error = "cannot open run log '" + path + "'";
-    return false;
+    return LogReadResult::kFailed;
   }
   CsvError e;
-  if (!parse_run_log(in, out, e)) {
+  const LogReadResult r = read_run_log(in, out, e, cancel);
+  if (r == LogReadResult::kFailed) {
     error = path + ": " + e.to_string();
-    return false;
+  } else if (r == LogReadResult::kCancelled) {
+    error = path + ": reading cancelled at line " + std::to_string(e.line);
   }
-  return true;
+  return r;
+}
+
+bool parse_run_log(std::istream& in, RunLog& out, CsvError& error) {
+  return read_run_log(in, out, error, {}) == LogReadResult::kOk;
+}
+
+bool load_run_log(const std::string& path, RunLog& out, std::string& error) {
+  return read_run_log_file(path, out, error, {}) == LogReadResult::kOk;
 }
 
 }  // namespace cr10::analysis

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "analysis/beta.hpp"
+#include "analysis/cancel.hpp"
 #include "analysis/operator_metrics.hpp"
 #include "analysis/run_log.hpp"
 
@@ -60,9 +61,10 @@ struct TorqueRateMetrics {
 //! Distance between the executed path and the operator's intended path.
 struct PathFidelity {
   bool ok = false;
-  double mean_m = 0.0;    //!< mean over executed samples of the distance to the intended path [m]
-  double max_m = 0.0;     //!< largest such distance [m]
-  std::size_t onset = 0;  //!< sample where the operator's command began (the alignment point)
+  double mean_m = 0.0;     //!< mean over executed samples of the distance to the intended path [m]
+  double max_m = 0.0;      //!< largest such distance [m]
+  std::size_t onset = 0;   //!< sample where the operator's command began (the alignment point)
+  bool cancelled = false;  //!< the cancel check stopped it (ok is false)
 };
 
 //! The intended path: the operator command scaled by k_v_mps [m/s per stick unit] and
@@ -71,12 +73,22 @@ struct PathFidelity {
 //! zero command: the arm rests there, so the two paths are aligned at the motion start). For each
 //! executed sample of the window, the distance to the nearest point of the intended polyline
 //! (from the onset to the end of the log); mean and max of these. Zero for a perfect follower.
-[[nodiscard]] PathFidelity path_fidelity(const std::vector<double>& t_s,
-                                         const std::vector<double>& x_m,
-                                         const std::vector<double>& y_m,
-                                         const std::vector<double>& joy_vx,
-                                         const std::vector<double>& joy_vy, double k_v_mps,
-                                         const MotionWindow& window);
+//! Exactly the result of path_fidelity_brute_force, in O(n log n) for a path that stays near the
+//! intended one (PolylineDistance); a non-finite coordinate falls back to the brute force.
+//! `cancel` is asked every kCancelCheckInterval samples (true: cancelled, not ok).
+[[nodiscard]] PathFidelity path_fidelity(
+    const std::vector<double>& t_s, const std::vector<double>& x_m, const std::vector<double>& y_m,
+    const std::vector<double>& joy_vx, const std::vector<double>& joy_vy, double k_v_mps,
+    const MotionWindow& window, const CancelCheck& cancel = {});
+
+//! The same by testing every executed sample against every intended segment, O(n²): the
+//! definition that path_fidelity is tested against (10^5 samples take minutes).
+[[nodiscard]] PathFidelity path_fidelity_brute_force(const std::vector<double>& t_s,
+                                                     const std::vector<double>& x_m,
+                                                     const std::vector<double>& y_m,
+                                                     const std::vector<double>& joy_vx,
+                                                     const std::vector<double>& joy_vy,
+                                                     double k_v_mps, const MotionWindow& window);
 
 //! Median, 99th percentile (nearest rank) and max of the non-negative values.
 struct LatencyStats {
@@ -93,6 +105,9 @@ struct MetricsOptions {
   double speed_threshold_mps = kMotionThreshold_mps;  //!< motion window threshold [m/s]
   double beta_trim_fraction = kBetaTrim;              //!< trimmed at each end of the beta fit
   int torque_sg_window = 0;                           //!< 0: central differences (see above)
+  //! Asked between the metrics and inside the long ones (path fidelity, command lag): true
+  //! stops compute_run_metrics early with RunMetrics::cancelled set. Empty: never.
+  CancelCheck cancel;
 };
 
 //! Every metric of one run.
@@ -109,8 +124,9 @@ struct RunMetrics {
   std::uint32_t limit_flags_seen = 0;  //!< union of the limit flags of ACTIVE ticks
   std::size_t active_ticks = 0;
   LatencyStats latency;
-  OperatorEffort effort;  //!< the stick over the motion window (analysis/operator_metrics.hpp)
-  CommandLag lag;         //!< executed motion behind K_v x stick over the motion window
+  OperatorEffort effort;   //!< the stick over the motion window (analysis/operator_metrics.hpp)
+  CommandLag lag;          //!< executed motion behind K_v x stick over the motion window
+  bool cancelled = false;  //!< options.cancel stopped the computation: the metrics are partial
 };
 
 //! All metrics of a run log. When the arm never moved, motion.found is false and the motion

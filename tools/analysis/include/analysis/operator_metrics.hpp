@@ -7,6 +7,8 @@
 #include <functional>
 #include <vector>
 
+#include "analysis/cancel.hpp"
+
 namespace cr10::analysis {
 
 //! Distance [m] from a point (x_m, y_m) [m] to the displayed target (e.g. hal::TargetPath).
@@ -64,18 +66,20 @@ struct CommandLag {
   bool ok = false;
   double lag_s = 0.0;        //!< delay maximizing the correlation [s], parabolic refinement
   double correlation = 0.0;  //!< normalized correlation at that delay [-1, 1]
+  bool cancelled = false;    //!< the cancel check stopped it (ok is false)
 };
 
 //! The delay d in [0, max_lag_s] that maximizes the normalized correlation of the command
 //! velocity v_cmd(t) (vx_mps, vy_mps) [m/s] with the executed TCP velocity v_tcp(t + d) (the
 //! Savitzky-Golay derivative, order 2, `sg_window` samples, of tcp_x_m, tcp_y_m) over samples
 //! [first, last] (t_s uniform). Not ok when the window is shorter than 2 max_lag_s or either
-//! velocity is zero throughout.
+//! velocity is zero throughout. `cancel` is asked once per delay (true: not ok, cancelled).
 [[nodiscard]] CommandLag command_lag(const std::vector<double>& t_s,
                                      const std::vector<double>& vx_mps,
                                      const std::vector<double>& vy_mps,
                                      const std::vector<double>& tcp_x_m,
                                      const std::vector<double>& tcp_y_m, std::size_t first,
-                                     std::size_t last, double max_lag_s = 1.0, int sg_window = 17);
+                                     std::size_t last, double max_lag_s = 1.0, int sg_window = 17,
+                                     const CancelCheck& cancel = {});
 
 }  // namespace cr10::analysis

@@ -1,6 +1,8 @@
 #pragma once
 // Reader of the controller's run log (docs/log-format.md): the columns the metrics need, by name,
-// so extra or reordered columns are accepted. Offline code (allocates).
+// so extra or reordered columns are accepted. One pass over the text that keeps only those
+// columns as numbers (memory about 140 bytes per row, whatever the width of the log). Offline
+// code (allocates).
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -8,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/cancel.hpp"
 #include "analysis/csv.hpp"
 
 namespace cr10::analysis {
@@ -38,13 +41,31 @@ struct RunLog {
   [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
 };
 
-//! Parses a run log from `in`. @return false with error (line and column) on a missing column,
-//! a non-numeric field, non-increasing t_s or fewer than 2 (kept) rows. Accepts every log the
+//! How reading a run log ended.
+enum class LogReadResult {
+  kOk,
+  kFailed,     //!< the input is not a run log; the error says where and why
+  kCancelled,  //!< the cancel check stopped the reading; `out` is incomplete
+};
+
+//! Parses a run log from `in`. @return kFailed with error (line and column) on a missing
+//! column, a non-numeric field, non-increasing t_s or fewer than 2 (kept) rows; the format
+//! rules are those of read_csv (csv.hpp), and so are its errors. Accepts every log the
 //! controller writes: a cut last line and rows with non-finite measured columns (tcp_*, tau*)
-//! are left out with a warning in out.warnings.
+//! are left out with a warning in out.warnings. `cancel` is asked every kCancelCheckInterval
+//! lines (true: kCancelled, error.line the line reached).
+[[nodiscard]] LogReadResult read_run_log(std::istream& in, RunLog& out, CsvError& error,
+                                         const CancelCheck& cancel);
+
+//! Reads the run log at `path` (as read_run_log). On kFailed or kCancelled, error is a message
+//! naming the file.
+[[nodiscard]] LogReadResult read_run_log_file(const std::string& path, RunLog& out,
+                                              std::string& error, const CancelCheck& cancel);
+
+//! read_run_log without cancellation. @return true on success.
 [[nodiscard]] bool parse_run_log(std::istream& in, RunLog& out, CsvError& error);
 
-//! Reads the run log at `path`. @return false with a message naming the file on failure.
+//! read_run_log_file without cancellation. @return false with a message naming the file.
 [[nodiscard]] bool load_run_log(const std::string& path, RunLog& out, std::string& error);
 
 }  // namespace cr10::analysis
