@@ -26,15 +26,16 @@ function(cr10_tool name)
 endfunction()
 
 cr10_tool(cr10-shape SOURCES cr10_shape/main.cpp LIBS control analysis CLI11::CLI11)
-cr10_tool(cr10-kin SOURCES cr10_kin/main.cpp LIBS control firmware_config CLI11::CLI11)
+cr10_tool(cr10-kin SOURCES cr10_kin/main.cpp LIBS control firmware_config hal_codec CLI11::CLI11)
 cr10_tool(cr10-joy SOURCES cr10_joy/main.cpp LIBS hal_linux hal_host hal_codec firmware_config CLI11::CLI11)
-cr10_tool(cr10-sim SOURCES cr10_sim/main.cpp LIBS hal_host CLI11::CLI11)
+cr10_tool(cr10-sim SOURCES cr10_sim/main.cpp LIBS hal_host platform CLI11::CLI11)
 # cr10-soak: the operator session and the per-tick checker of tools/soak.sh (docs/soak.md).
 cr10_tool(cr10-soak SOURCES cr10_soak/main.cpp LIBS analysis firmware_config CLI11::CLI11)
 
 # cr10-jitter: wake-up latency of PeriodicTimer (and the whole core) vs cyclictest.
 add_library(jitter_stats STATIC cr10_jitter/jitter_stats.cpp)
 target_include_directories(jitter_stats PUBLIC cr10_jitter)
+target_link_libraries(jitter_stats PRIVATE hal_codec)  # hal_codec/text.hpp
 cr10_set_warnings(jitter_stats)
 cr10_tool(cr10-jitter SOURCES cr10_jitter/main.cpp
           LIBS jitter_stats firmware_app firmware_core firmware_config platform CLI11::CLI11

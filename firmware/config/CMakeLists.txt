@@ -10,8 +10,7 @@ add_library(firmware_config STATIC
 )
 target_include_directories(firmware_config PUBLIC include)
 target_link_libraries(firmware_config PUBLIC yaml-cpp control firmware_core)
-# The gamepad mapping section reads into hal::GamepadMapping.
+# The gamepad mapping and the robot-link sections read into the codecs' configuration structs
+# (hal::GamepadMapping, hal::DobotLinkConfig, canopen::CanopenConfig): no backend is linked.
 target_link_libraries(firmware_config PUBLIC hal_codec)
-# The robot-link sections read into the Linux backends' configuration structs.
-target_link_libraries(firmware_config PUBLIC hal_linux)
 cr10_set_warnings(firmware_config)

@@ -4,6 +4,7 @@ add_library(hal_codec STATIC
   src/dobot_reply.cpp
   src/dobot_request.cpp
   src/dobot_frame.cpp
+  src/dobot_config.cpp
   src/gamepad_decoder.cpp
   src/canopen.cpp
   src/canopen_config.cpp

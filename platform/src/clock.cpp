@@ -7,13 +7,26 @@ namespace cr10::platform {
 
 namespace {
 constexpr std::int64_t kNsPerS = 1'000'000'000;
+
+std::int64_t read_ns(clockid_t id) noexcept {
+  timespec ts{};
+  // Both clocks always exist on Linux; the call cannot fail with a valid pointer.
+  ::clock_gettime(id, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + static_cast<std::int64_t>(ts.tv_nsec);
+}
+
 }  // namespace
 
+std::int64_t monotonic_ns() noexcept {
+  return read_ns(CLOCK_MONOTONIC);
+}
+
+std::int64_t realtime_ns() noexcept {
+  return read_ns(CLOCK_REALTIME);
+}
+
 std::int64_t MonotonicClock::now_ns() const noexcept {
-  timespec ts{};
-  // CLOCK_MONOTONIC always exists on Linux; the call cannot fail with a valid pointer.
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + static_cast<std::int64_t>(ts.tv_nsec);
+  return monotonic_ns();
 }
 
 void MonotonicClock::sleep_until_ns(std::int64_t deadline_ns) noexcept {

@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <cstdlib>
 
-namespace cr10::analysis {
+#include "hal_codec/text.hpp"
+
+namespace cr10::jitter {
 namespace {
 
 // Rank (1-based) of the nearest-rank q-quantile among n samples.
@@ -22,15 +24,7 @@ std::uint64_t nearest_rank(double q, std::uint64_t n) {
   return std::clamp<std::uint64_t>(rank, 1, n);
 }
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
+using hal::text::trim;
 
 // Parses the leading unsigned integer of s (after blanks); false if there is none.
 bool leading_uint(std::string_view s, std::uint64_t& out) {
@@ -105,8 +99,8 @@ std::int64_t percentile_sorted(const std::vector<std::int64_t>& sorted, double q
   return sorted[static_cast<std::size_t>(rank - 1)];
 }
 
-LatencyStats latency_stats(std::vector<std::int64_t> samples_ns) {
-  LatencyStats s;
+SampleStats sample_stats(std::vector<std::int64_t> samples_ns) {
+  SampleStats s;
   if (samples_ns.empty()) {
     return s;
   }
@@ -389,4 +383,4 @@ bool exceeds_max_latency(std::int64_t max_ns, double limit_us) {
   return static_cast<double>(max_ns) > limit_us * 1e3;
 }
 
-}  // namespace cr10::analysis
+}  // namespace cr10::jitter

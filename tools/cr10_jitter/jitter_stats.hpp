@@ -2,16 +2,17 @@
 // Statistics of cr10-jitter: wake-up latency percentiles, a microsecond histogram shared with
 // cyclictest's output format, the cyclictest output parser and the pass/fail decision.
 //
+// Namespace cr10::jitter, apart from the analysis library's (cr10-jitter links both).
 // Not real-time code: everything here runs after a measurement and may allocate.
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
 
-namespace cr10::analysis {
+namespace cr10::jitter {
 
-//! Exact distribution figures of a set of samples. All values in ns.
-struct LatencyStats {
+//! Exact distribution figures of a set of latency samples. All values in ns.
+struct SampleStats {
   std::uint64_t count = 0;   //!< samples
   std::int64_t min_ns = 0;   //!< smallest sample (0 when empty)
   std::int64_t p50_ns = 0;   //!< median (nearest rank)
@@ -26,7 +27,7 @@ struct LatencyStats {
 [[nodiscard]] std::int64_t percentile_sorted(const std::vector<std::int64_t>& sorted, double q);
 
 //! Count, min, p50, p99, p99.9, max and mean of `samples_ns` (taken by value and sorted).
-[[nodiscard]] LatencyStats latency_stats(std::vector<std::int64_t> samples_ns);
+[[nodiscard]] SampleStats sample_stats(std::vector<std::int64_t> samples_ns);
 
 //! Linear histogram of bucket_ns-wide buckets [i * bucket_ns, (i + 1) * bucket_ns), an overflow
 //! count above the last bucket, and the exact extremes. With bucket_ns = 1000 a bucket index is
@@ -103,4 +104,4 @@ struct ComparedFigures {
 //! <= 0 or non-finite disables the check (false).
 [[nodiscard]] bool exceeds_max_latency(std::int64_t max_ns, double limit_us);
 
-}  // namespace cr10::analysis
+}  // namespace cr10::jitter

@@ -36,7 +36,7 @@ extern char** environ;
 
 namespace {
 
-using cr10::analysis::Histogram;
+using cr10::jitter::Histogram;
 
 struct Options {
   int period_us = 1000;
@@ -290,7 +290,7 @@ double us(std::int64_t ns) {
   return static_cast<double>(ns) * 1e-3;
 }
 
-void print_stats(const char* what, const cr10::analysis::LatencyStats& s) {
+void print_stats(const char* what, const cr10::jitter::SampleStats& s) {
   std::printf(
       "%-28s p50 %9.2f us  p99 %9.2f us  p99.9 %9.2f us  max %9.2f us  (min %.2f, mean "
       "%.2f, n %llu)\n",
@@ -299,7 +299,7 @@ void print_stats(const char* what, const cr10::analysis::LatencyStats& s) {
 }
 
 void print_ratio(const char* what, std::int64_t ours, std::int64_t theirs) {
-  const double r = cr10::analysis::latency_ratio(ours, theirs);
+  const double r = cr10::jitter::latency_ratio(ours, theirs);
   if (r < 0.0) {
     std::printf("  %-8s ours %9.1f us  cyclictest %9.1f us  ratio n/a\n", what, us(ours),
                 us(theirs));
@@ -463,7 +463,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "cr10-jitter: %s\n", error.c_str());
         return 3;
       }
-      const cr10::analysis::CyclictestResult ct = cr10::analysis::parse_cyclictest_output(out);
+      const cr10::jitter::CyclictestResult ct = cr10::jitter::parse_cyclictest_output(out);
       if (!ct.ok) {
         std::fprintf(stderr, "cr10-jitter: cyclictest output not understood: %s\n",
                      ct.error.c_str());
@@ -480,15 +480,15 @@ int main(int argc, char** argv) {
   }
 
   std::printf("\nwake-up latency (deadline -> return from clock_nanosleep):\n");
-  print_stats("  PeriodicTimer", cr10::analysis::latency_stats(all_latency));
+  print_stats("  PeriodicTimer", cr10::jitter::sample_stats(all_latency));
   std::printf("  overruns %llu (missed periods %llu), above %d us: %llu\n",
               static_cast<unsigned long long>(overruns), static_cast<unsigned long long>(missed),
               o.histogram_us, static_cast<unsigned long long>(ours_hist.overflow));
-  std::printf("histogram:\n%s", cr10::analysis::render_histogram(ours_hist).c_str());
+  std::printf("histogram:\n%s", cr10::jitter::render_histogram(ours_hist).c_str());
 
   if (o.core) {
     std::printf("\ntick compute (core.tick() between two clock reads):\n");
-    print_stats("  ControlCore::tick", cr10::analysis::latency_stats(all_compute));
+    print_stats("  ControlCore::tick", cr10::jitter::sample_stats(all_compute));
     if (o.stages) {
       std::printf("  stages (stage clock on):\n");
       for (std::size_t s = 0; s < cr10::firmware::kStageCount; ++s) {
@@ -500,10 +500,10 @@ int main(int argc, char** argv) {
   }
 
   if (o.compare) {
-    const cr10::analysis::ComparedFigures ours = cr10::analysis::compared_figures(ours_hist);
+    const cr10::jitter::ComparedFigures ours = cr10::jitter::compared_figures(ours_hist);
     std::printf("\ncomparison with cyclictest (both from 1 us histograms, nearest rank):\n");
     if (theirs_have_hist) {
-      const cr10::analysis::ComparedFigures theirs = cr10::analysis::compared_figures(theirs_hist);
+      const cr10::jitter::ComparedFigures theirs = cr10::jitter::compared_figures(theirs_hist);
       print_ratio("p50", ours.p50_ns, theirs.p50_ns);
       print_ratio("p99", ours.p99_ns, theirs.p99_ns);
       print_ratio("p99.9", ours.p999_ns, theirs.p999_ns);
@@ -514,16 +514,15 @@ int main(int argc, char** argv) {
             "max)\n",
             static_cast<unsigned long long>(theirs_overflows), o.histogram_us);
       }
-      std::printf("cyclictest histogram:\n%s",
-                  cr10::analysis::render_histogram(theirs_hist).c_str());
+      std::printf("cyclictest histogram:\n%s", cr10::jitter::render_histogram(theirs_hist).c_str());
     } else {
       print_ratio("max", ours.max_ns, theirs_max_summary);
     }
   }
 
   const std::int64_t max_ns =
-      all_latency.empty() ? 0 : cr10::analysis::latency_stats(all_latency).max_ns;
-  if (cr10::analysis::exceeds_max_latency(max_ns, o.max_latency_us)) {
+      all_latency.empty() ? 0 : cr10::jitter::sample_stats(all_latency).max_ns;
+  if (cr10::jitter::exceeds_max_latency(max_ns, o.max_latency_us)) {
     std::printf("\nFAIL: max wake-up latency %.1f us > %.1f us\n", us(max_ns), o.max_latency_us);
     return 1;
   }

@@ -21,6 +21,7 @@
 #include "control/dynamics.hpp"
 #include "control/ik.hpp"
 #include "control/kinematics.hpp"
+#include "hal_codec/text.hpp"
 
 namespace {
 
@@ -41,24 +42,15 @@ Vec6 parse_vec6(const std::string& option, const std::string& text) {
   int count = 0;
   while (true) {
     const std::size_t comma = rest.find(',');
-    std::string_view item = rest.substr(0, comma);
-    while (!item.empty() && item.front() == ' ') {
-      item.remove_prefix(1);
-    }
-    while (!item.empty() && item.back() == ' ') {
-      item.remove_suffix(1);
-    }
-    if (!item.empty() && item.front() == '+') {
-      item.remove_prefix(1);
-    }
+    const std::string_view item = rest.substr(0, comma);
     double value = 0.0;
-    const char* end = item.data() + item.size();
-    const auto [ptr, ec] = std::from_chars(item.data(), end, value);
-    if (item.empty() || ec != std::errc() || ptr != end) {
-      throw UsageError{option + ": '" + std::string(rest.substr(0, comma)) + "' is not a number"};
+    const cr10::hal::text::NumberStatus st = cr10::hal::text::parse_number(item, value);
+    if (st == cr10::hal::text::NumberStatus::kNotNumber) {
+      throw UsageError{option + ": '" + std::string(item) + "' is not a number"};
     }
-    if (!std::isfinite(value)) {
-      throw UsageError{option + ": " + std::string(item) + " is not a finite number"};
+    if (st == cr10::hal::text::NumberStatus::kNotFinite) {
+      throw UsageError{option + ": " + std::string(cr10::hal::text::trim(item)) +
+                       " is not a finite number"};
     }
     if (count >= 6) {
       throw UsageError{option + ": expected 6 comma-separated numbers, got more"};

@@ -4,19 +4,20 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <memory>
 #include <numbers>
-#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "control/cr10_model.hpp"
 #include "hal_codec/dobot_frame.hpp"
 #include "hal_host/cr10_plant.hpp"
 #include "hal_host/dobot_controller_sim.hpp"
+#include "hal_host/xoshiro256.hpp"
+#include "platform/clock.hpp"
 
 namespace {
 
@@ -25,24 +26,6 @@ std::atomic<bool> g_stop{false};
 void on_signal(int /*sig*/) {
   g_stop.store(true);
 }
-
-// Cr10Plant (servo lag, limits, RNEA torques, sensor noise) behind the simulator's plant interface.
-class Cr10PlantAdapter final : public cr10::hal::SimPlant {
- public:
-  Cr10PlantAdapter(const cr10::control::Cr10Model& model, const cr10::hal::Cr10PlantParams& p)
-      : plant_(model, p) {}
-  void reset(const cr10::hal::JointArray& q0) override { plant_.reset(q0); }
-  void set_target(const cr10::hal::JointArray& q) override { plant_.set_target(q); }
-  void step(double dt_s) override { plant_.step(dt_s); }
-  [[nodiscard]] cr10::hal::JointArray q_rad() const override { return plant_.measured(0).q_rad; }
-  [[nodiscard]] cr10::hal::JointArray qd_radps() const override {
-    return plant_.measured(0).qd_radps;
-  }
-  [[nodiscard]] cr10::hal::JointArray tau_nm() const override { return plant_.measured(0).tau_nm; }
-
- private:
-  cr10::hal::Cr10Plant plant_;
-};
 
 // A seeded random fault schedule on the simulator's injection hooks: faults arrive as a Poisson
 // process of `rate_per_min`, the kind uniformly among kChaosKinds, each with seeded parameters.
@@ -56,8 +39,8 @@ class ChaosSchedule {
   static constexpr std::size_t kKindCount = sizeof(kKinds) / sizeof(kKinds[0]);
 
   ChaosSchedule(std::uint64_t seed, double rate_per_min, double start_s)
-      : rng_(seed), gap_(rate_per_min / 60.0), next_s_(start_s) {
-    next_s_ += gap_(rng_);
+      : rng_(seed), rate_per_s_(rate_per_min / 60.0), next_s_(start_s) {
+    next_s_ += rng_.exponential(rate_per_s_);
   }
 
   // Injects every fault due at `t_s` [s since start] and ends stalls and refusals that are over.
@@ -72,7 +55,7 @@ class ChaosSchedule {
     }
     while (t_s >= next_s_) {
       inject(sim, t_s);
-      next_s_ += gap_(rng_);
+      next_s_ += rng_.exponential(rate_per_s_);
     }
   }
 
@@ -80,15 +63,12 @@ class ChaosSchedule {
 
  private:
   void inject(cr10::hal::DobotControllerSim& sim, double t_s) {
-    std::uniform_int_distribution<std::size_t> pick(0, kKindCount - 1);
-    const std::size_t k = pick(rng_);
+    const auto k = static_cast<std::size_t>(rng_.uniform_int(0, kKindCount - 1));
     const std::string kind = kKinds[k];
     char detail[96] = "";
-    auto uniform = [this](double lo, double hi) {
-      return std::uniform_real_distribution<double>(lo, hi)(rng_);
-    };
+    auto uniform = [this](double lo, double hi) { return rng_.uniform(lo, hi); };
     auto integer = [this](std::size_t lo, std::size_t hi) {
-      return std::uniform_int_distribution<std::size_t>(lo, hi)(rng_);
+      return static_cast<std::size_t>(rng_.uniform_int(lo, hi));
     };
     if (kind == "drop") {
       sim.drop_connections();
@@ -125,8 +105,8 @@ class ChaosSchedule {
     std::fflush(stderr);
   }
 
-  std::mt19937_64 rng_;
-  std::exponential_distribution<double> gap_;
+  cr10::hal::Xoshiro256 rng_;
+  double rate_per_s_;  // of the Poisson process
   double next_s_;
   double stall_until_s_ = -1.0;
   double refuse_until_s_ = -1.0;
@@ -141,7 +121,6 @@ int main(int argc, char** argv) {
       "(dashboard 29999, V3 motion 30003, 8 ms feedback frames on 30004), with fault injection."};
   cr10::hal::DobotSimConfig cfg;
   std::string dialect = "v4";
-  std::string plant = "cr10";
   std::vector<double> q0_deg{0.0, 0.0, 90.0, 0.0, -90.0, 0.0};
   double servo_lag_s = 0.03;
   double duration_s = 0.0;
@@ -171,10 +150,7 @@ int main(int argc, char** argv) {
   app.add_option("--q0", q0_deg, "initial joint positions, six values [deg]")
       ->expected(6)
       ->delimiter(',');
-  app.add_option("--plant", plant, "simulated arm: cr10 (Cr10Plant) or first-order")
-      ->check(CLI::IsMember({"cr10", "first-order"}))
-      ->capture_default_str();
-  app.add_option("--servo-lag", servo_lag_s, "servo lag of the cr10 plant [s]")
+  app.add_option("--servo-lag", servo_lag_s, "servo lag of the simulated arm (Cr10Plant) [s]")
       ->check(CLI::Range(0.001, 1.0))
       ->capture_default_str();
   app.add_option("--enable-delay", cfg.enable_delay_s, "EnableRobot() to ENABLE [s]")
@@ -255,21 +231,15 @@ int main(int argc, char** argv) {
     cfg.q0_rad[j] = q0_deg[j] * std::numbers::pi / 180.0;
   }
 
-  std::unique_ptr<cr10::hal::SimPlant> sim_plant;
-  if (plant == "cr10") {
-    cr10::hal::Cr10PlantParams params;
-    params.servo_lag_s = servo_lag_s;
-    params.seed = cfg.seed;
-    if (const char* why = params.validate()) {
-      std::fprintf(stderr, "cr10-sim: plant parameters: %s\n", why);
-      return 2;
-    }
-    cr10::control::Cr10Model model = cr10::control::default_cr10_model();
-    model.prepare();
-    sim_plant = std::make_unique<Cr10PlantAdapter>(model, params);
+  cfg.plant = cr10::hal::Cr10PlantParams{};  // with the arm's default sensor noise
+  cfg.plant.servo_lag_s = servo_lag_s;
+  cfg.plant.seed = cfg.seed;
+  if (const char* why = cfg.plant.validate()) {
+    std::fprintf(stderr, "cr10-sim: plant parameters: %s\n", why);
+    return 2;
   }
 
-  cr10::hal::DobotControllerSim sim(cfg, std::move(sim_plant));
+  cr10::hal::DobotControllerSim sim(cfg);
   std::string error;
   if (!sim.start(error)) {
     std::fprintf(stderr, "cr10-sim: %s\n", error.c_str());
@@ -292,19 +262,19 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cr10-sim: chaos seed %llu, %.2f faults/min from t=%.1f s\n",
                  static_cast<unsigned long long>(chaos_seed), chaos_rate_per_min, chaos_start_s);
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  auto next_status = t0;
+  const std::int64_t t0_ns = cr10::platform::monotonic_ns();
+  std::int64_t next_status_ns = t0_ns;
   while (!g_stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    const auto now = std::chrono::steady_clock::now();
-    const double elapsed = std::chrono::duration<double>(now - t0).count();
+    const std::int64_t now_ns = cr10::platform::monotonic_ns();
+    const double elapsed = static_cast<double>(now_ns - t0_ns) * 1e-9;
     if (duration_s > 0.0 && elapsed >= duration_s) {
       break;
     }
     if (chaos) {
       chaos->step(sim, elapsed);
     }
-    if (status_every_s > 0.0 && now >= next_status) {
+    if (status_every_s > 0.0 && now_ns >= next_status_ns) {
       const cr10::hal::SimStats s = sim.stats();
       std::printf("t=%.1f s mode=%d frames=%llu requests=%llu servoj=%llu rejected=%llu\n", elapsed,
                   sim.robot_mode(), static_cast<unsigned long long>(s.frames_sent),
@@ -312,8 +282,7 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(s.servoj_accepted),
                   static_cast<unsigned long long>(s.servoj_rejected));
       std::fflush(stdout);
-      next_status = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                              std::chrono::duration<double>(status_every_s));
+      next_status_ns = now_ns + static_cast<std::int64_t>(std::llround(status_every_s * 1e9));
     }
   }
   if (chaos) {

@@ -5,23 +5,13 @@
 
 #include "hal_codec/dobot_command.hpp"
 #include "hal_codec/dobot_request.hpp"
+#include "hal_codec/text.hpp"
 
 namespace cr10::hal::dobot {
 namespace {
 
-bool is_space(char c) noexcept {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
-}
-
-std::string_view trim(std::string_view s) noexcept {
-  while (!s.empty() && is_space(s.front())) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && is_space(s.back())) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
+using text::is_space;
+using text::trim;
 
 char lower(char c) noexcept {
   return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c;

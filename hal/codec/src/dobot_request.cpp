@@ -1,43 +1,14 @@
 #include "hal_codec/dobot_request.hpp"
 
-#include <charconv>
-#include <cmath>
+#include "hal_codec/text.hpp"
 
 namespace cr10::hal::dobot {
 namespace {
 
-bool is_space(char c) noexcept {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
-}
-
-std::string_view trim(std::string_view s) noexcept {
-  while (!s.empty() && is_space(s.front())) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && is_space(s.back())) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
+using text::is_space;
+using text::trim;
 
 }  // namespace
-
-bool parse_real(std::string_view text, double& out) noexcept {
-  text = trim(text);
-  if (!text.empty() && text.front() == '+') {
-    text.remove_prefix(1);
-  }
-  if (text.empty()) {
-    return false;
-  }
-  double v = 0.0;
-  const auto res = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (res.ec != std::errc{} || res.ptr != text.data() + text.size() || !std::isfinite(v)) {
-    return false;
-  }
-  out = v;
-  return true;
-}
 
 RequestFramer::Result RequestFramer::feed(const char*& p, const char* end,
                                           std::string_view& request) noexcept {

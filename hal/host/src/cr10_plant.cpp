@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "control/dynamics.hpp"
+#include "hal_host/xoshiro256.hpp"
 
 namespace cr10::hal {
 
@@ -14,19 +15,6 @@ constexpr double kMaxInterpolation_s = 0.1;
 constexpr long kMaxSubsteps = 10'000'000;
 // Interpolation time below which the reference snaps to the target [s].
 constexpr double kSnap_s = 1e-9;
-
-// splitmix64 (Steele, Lea, Flood 2014): expands a 64-bit seed into generator state.
-std::uint64_t splitmix64(std::uint64_t& x) noexcept {
-  x += 0x9E3779B97F4A7C15ULL;
-  std::uint64_t z = x;
-  z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31U);
-}
-
-std::uint64_t rotl(std::uint64_t x, unsigned k) noexcept {
-  return (x << k) | (x >> (64U - k));
-}
 
 control::Vec6 to_vec(const JointArray& a) noexcept {
   control::Vec6 v;
@@ -87,7 +75,7 @@ Cr10Plant::Cr10Plant(const control::Cr10Model& model, const Cr10PlantParams& par
   // The lag variation uses its own stream so that it does not shift the noise sequence.
   std::uint64_t s = params_.seed ^ 0x6C61675661726961ULL;
   for (int i = 0; i < control::kJoints; ++i) {
-    const double u = static_cast<double>(splitmix64(s) >> 11U) * 0x1.0p-53;  // [0, 1)
+    const double u = static_cast<double>(splitmix64_next(s) >> 11U) * 0x1.0p-53;  // [0, 1)
     lag_s_(i) = params_.servo_lag_s * (1.0 + params_.servo_variation * (2.0 * u - 1.0));
   }
   reset(JointArray{});
@@ -106,12 +94,7 @@ void Cr10Plant::reset(const JointArray& q0_rad) noexcept {
   last_target_time_s_ = -1.0;
   time_s_ = 0.0;
   steps_ = 0;
-  std::uint64_t s = params_.seed;
-  for (auto& w : rng_) {
-    w = splitmix64(s);
-  }
-  has_spare_ = false;
-  spare_gaussian_ = 0.0;
+  rng_ = Xoshiro256(params_.seed);
   tau_ = control::inverse_dynamics(model_, q_, qd_, qdd_);
   sample_noise();
 }
@@ -249,44 +232,11 @@ RobotFeedback Cr10Plant::measured(std::int64_t time_ns) const noexcept {
   return fb;
 }
 
-// xoshiro256** 1.0 (Blackman and Vigna, 2018).
-std::uint64_t Cr10Plant::next_u64() noexcept {
-  const std::uint64_t result = rotl(rng_[1] * 5U, 7U) * 9U;
-  const std::uint64_t t = rng_[1] << 17U;
-  rng_[2] ^= rng_[0];
-  rng_[3] ^= rng_[1];
-  rng_[1] ^= rng_[2];
-  rng_[0] ^= rng_[3];
-  rng_[2] ^= t;
-  rng_[3] = rotl(rng_[3], 45U);
-  return result;
-}
-
-// Standard normal deviate by Marsaglia's polar method (only sqrt and log, no sin/cos).
-double Cr10Plant::gaussian() noexcept {
-  if (has_spare_) {
-    has_spare_ = false;
-    return spare_gaussian_;
-  }
-  double u = 0.0;
-  double v = 0.0;
-  double s = 0.0;
-  do {
-    u = static_cast<double>(next_u64() >> 11U) * 0x1.0p-52 - 1.0;  // [-1, 1)
-    v = static_cast<double>(next_u64() >> 11U) * 0x1.0p-52 - 1.0;
-    s = u * u + v * v;
-  } while (s >= 1.0 || s == 0.0);
-  const double f = std::sqrt(-2.0 * std::log(s) / s);
-  spare_gaussian_ = v * f;
-  has_spare_ = true;
-  return u * f;
-}
-
 void Cr10Plant::sample_noise() noexcept {
   for (int i = 0; i < control::kJoints; ++i) {
-    noise_q_(i) = params_.q_noise_rad * gaussian();
-    noise_qd_(i) = params_.qd_noise_radps * gaussian();
-    noise_tau_(i) = params_.tau_noise_nm * gaussian();
+    noise_q_(i) = params_.q_noise_rad * rng_.gaussian_polar();
+    noise_qd_(i) = params_.qd_noise_radps * rng_.gaussian_polar();
+    noise_tau_(i) = params_.tau_noise_nm * rng_.gaussian_polar();
   }
 }
 

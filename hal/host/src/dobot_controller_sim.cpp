@@ -17,15 +17,15 @@
 #include <deque>
 #include <mutex>
 #include <numbers>
-#include <random>
 #include <thread>
 
 #include "control/cr10_model.hpp"
-#include "control/dynamics.hpp"
 #include "control/kinematics.hpp"
 #include "hal_codec/dobot_frame.hpp"
 #include "hal_codec/dobot_reply.hpp"
 #include "hal_codec/dobot_request.hpp"
+#include "hal_host/xoshiro256.hpp"
+#include "platform/clock.hpp"
 
 namespace cr10::hal {
 namespace {
@@ -35,80 +35,13 @@ namespace dobot = cr10::hal::dobot;
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
-std::int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 std::uint64_t unix_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1000U +
-         static_cast<std::uint64_t>(ts.tv_nsec) / 1'000'000U;
+  return static_cast<std::uint64_t>(platform::realtime_ns() / 1'000'000);
 }
 
 std::int64_t to_ns(double s) {
   return static_cast<std::int64_t>(std::llround(s * 1e9));
 }
-
-class FirstOrderPlant final : public SimPlant {
- public:
-  FirstOrderPlant(double tau_s, double qd_max) : tau_s_(tau_s), qd_max_(qd_max) {
-    model_ = control::default_cr10_model();
-  }
-  void reset(const JointArray& q0) override {
-    q_ = q0;
-    target_ = q0;
-    qd_.fill(0.0);
-    tau_ = torques(control::Vec6::Zero());
-  }
-  void set_target(const JointArray& q) override { target_ = q; }
-  void step(double dt) override {
-    if (!(dt > 0.0)) {
-      return;
-    }
-    control::Vec6 qdd = control::Vec6::Zero();
-    const double alpha = 1.0 - std::exp(-dt / tau_s_);
-    for (std::size_t j = 0; j < kJointCount; ++j) {
-      double dq = (target_[j] - q_[j]) * alpha;
-      dq = std::clamp(dq, -qd_max_ * dt, qd_max_ * dt);
-      const double qd_new = dq / dt;
-      qdd(static_cast<Eigen::Index>(j)) = (qd_new - qd_[j]) / dt;
-      qd_[j] = qd_new;
-      q_[j] += dq;
-    }
-    tau_ = torques(qdd);
-  }
-  [[nodiscard]] JointArray q_rad() const override { return q_; }
-  [[nodiscard]] JointArray qd_radps() const override { return qd_; }
-  [[nodiscard]] JointArray tau_nm() const override { return tau_; }
-
- private:
-  JointArray torques(const control::Vec6& qdd) const {
-    control::Vec6 q;
-    control::Vec6 qd;
-    for (std::size_t j = 0; j < kJointCount; ++j) {
-      q(static_cast<Eigen::Index>(j)) = q_[j];
-      qd(static_cast<Eigen::Index>(j)) = qd_[j];
-    }
-    const control::Vec6 t = control::inverse_dynamics(model_, q, qd, qdd);
-    JointArray out{};
-    for (std::size_t j = 0; j < kJointCount; ++j) {
-      out[j] =
-          std::isfinite(t(static_cast<Eigen::Index>(j))) ? t(static_cast<Eigen::Index>(j)) : 0.0;
-    }
-    return out;
-  }
-
-  control::Cr10Model model_;
-  double tau_s_;
-  double qd_max_;
-  JointArray q_{};
-  JointArray qd_{};
-  JointArray target_{};
-  JointArray tau_{};
-};
 
 // Raw RobotMode values (V3 and V4 agree on these).
 constexpr int kModePowerOff = 3;
@@ -179,27 +112,26 @@ std::array<double, 6> pose_to_dobot(const control::Pose& pose) {
 
 }  // namespace
 
-std::unique_ptr<SimPlant> make_first_order_plant(double time_constant_s, double qd_max_radps) {
-  return std::make_unique<FirstOrderPlant>(time_constant_s > 0.0 ? time_constant_s : 0.02,
-                                           qd_max_radps > 0.0 ? qd_max_radps : 3.0);
-}
-
 struct DobotControllerSim::Impl {
-  Impl(DobotSimConfig c, std::unique_ptr<SimPlant> p)
-      : cfg(std::move(c)), plant(std::move(p)), rng(cfg.seed) {
-    if (!plant) {
-      plant = make_first_order_plant(cfg.plant_time_constant_s, cfg.plant_qd_max_radps);
-    }
+  explicit Impl(DobotSimConfig c)
+      : cfg(std::move(c)),
+        model(prepared(control::default_cr10_model())),
+        plant(model, cfg.plant),
+        rng(cfg.seed) {
     if (cfg.servo_t_min_s < 0.0) {
       cfg.servo_t_min_s = cfg.dialect == dobot::Dialect::kV3 ? 0.02 : 0.004;
     }
-    model = control::default_cr10_model();
+  }
+
+  static control::Cr10Model prepared(control::Cr10Model m) {
+    m.prepare();
+    return m;
   }
 
   DobotSimConfig cfg;
-  std::unique_ptr<SimPlant> plant;
   control::Cr10Model model;
-  std::mt19937_64 rng;
+  Cr10Plant plant;  // the state the frames report is plant.measured()
+  Xoshiro256 rng;   // garbage bytes
 
   mutable std::mutex mu;
   std::thread thread;
@@ -464,7 +396,7 @@ struct DobotControllerSim::Impl {
       return reply_with(echo, [this](dobot::ReplyWriter& w) { w.value_int(mode); });
     }
     if (is("GetAngle")) {
-      const JointArray q = plant->q_rad();
+      const JointArray q = plant.measured(0).q_rad;
       return reply_with(echo, [&q](dobot::ReplyWriter& w) {
         for (const double v : q) {
           w.value(v * kRadToDeg);
@@ -472,7 +404,7 @@ struct DobotControllerSim::Impl {
       });
     }
     if (is("GetPose")) {
-      const auto pose = tcp_pose_dobot(plant->q_rad());
+      const auto pose = tcp_pose_dobot(plant.measured(0).q_rad);
       return reply_with(echo, [&pose](dobot::ReplyWriter& w) {
         for (const double v : pose) {
           w.value(v);
@@ -560,14 +492,14 @@ struct DobotControllerSim::Impl {
     }
   }
 
+  char random_byte() { return static_cast<char>(rng.next() >> 56U); }
+
   // Bytes no reply can start with (0xFF is no digit), ended by ';' so a framer delivers them.
   std::string garbage_reply() {
-    std::uniform_int_distribution<int> len(4, 40);
-    std::uniform_int_distribution<int> byte(0, 255);
     std::string g(1, static_cast<char>(0xFF));
-    for (int i = len(rng); i > 0; --i) {
-      const int b = byte(rng);
-      g.push_back(static_cast<char>(b == ';' ? '?' : b));
+    for (auto i = rng.uniform_int(4, 40); i > 0; --i) {
+      const char b = random_byte();
+      g.push_back(b == ';' ? '?' : b);
     }
     g.push_back(';');
     return g;
@@ -648,9 +580,10 @@ struct DobotControllerSim::Impl {
 
   void build_frame(std::uint8_t* bytes, std::uint64_t ts_ms) {
     dobot::FeedbackFrame f;
-    const JointArray q = plant->q_rad();
-    const JointArray qd = plant->qd_radps();
-    const JointArray tau = plant->tau_nm();
+    const RobotFeedback sensed = plant.measured(0);
+    const JointArray& q = sensed.q_rad;
+    const JointArray& qd = sensed.qd_radps;
+    const JointArray& tau = sensed.tau_nm;
     for (std::size_t j = 0; j < 6; ++j) {
       f.q_actual_deg[j] = q[j] * kRadToDeg;
       f.qd_actual_degps[j] = qd[j] * kRadToDeg;
@@ -662,7 +595,7 @@ struct DobotControllerSim::Impl {
     f.tool_vector_target = tcp_pose_dobot(q_target);
     f.robot_mode = static_cast<std::uint64_t>(mode);
     f.timestamp_ms = ts_ms;
-    f.run_time_ms = static_cast<std::uint64_t>((mono_ns() - start_ns) / 1'000'000);
+    f.run_time_ms = static_cast<std::uint64_t>((platform::monotonic_ns() - start_ns) / 1'000'000);
     f.speed_scaling = 1.0;
     f.enable_status = (mode == kModeEnable || mode == kModeRunning) ? 1 : 0;
     f.running_status = mode == kModeRunning ? 1 : 0;
@@ -706,13 +639,13 @@ struct DobotControllerSim::Impl {
           q_target[j] = interp_from[j] + (interp_to[j] - interp_from[j]) * s;
         }
       }
-      plant->set_target(q_target);
+      plant.set_target(q_target);
     } else {
-      q_target = plant->q_rad();  // disabled or in alarm: brakes hold, the target follows
-      plant->set_target(q_target);
+      q_target = plant.q_rad();  // disabled or in alarm: brakes hold, the target follows
+      plant.set_target(q_target);
       interp_duration_s = 0.0;
     }
-    plant->step(dt);
+    plant.step(dt);
 
     if (feedback_paused) {
       return;
@@ -734,9 +667,8 @@ struct DobotControllerSim::Impl {
       misalign_pending += 37;
     }
     if (misalign_pending > 0) {
-      std::uniform_int_distribution<int> byte(0, 255);
       for (std::size_t i = 0; i < misalign_pending; ++i) {
-        garbage.push_back(static_cast<char>(byte(rng)));
+        garbage.push_back(random_byte());
       }
       misalign_pending = 0;
     }
@@ -769,10 +701,10 @@ struct DobotControllerSim::Impl {
 
   void run() {
     const std::int64_t period_ns = to_ns(cfg.feedback_period_s);
-    std::int64_t next_frame = mono_ns() + period_ns;
+    std::int64_t next_frame = platform::monotonic_ns() + period_ns;
     std::vector<pollfd> fds;
     while (running.load(std::memory_order_acquire)) {
-      std::int64_t now = mono_ns();
+      std::int64_t now = platform::monotonic_ns();
       std::int64_t wake_at = next_frame;
       {
         const std::lock_guard<std::mutex> lock(mu);
@@ -792,7 +724,7 @@ struct DobotControllerSim::Impl {
       const timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000),
                         static_cast<long>(wait_ns % 1'000'000'000)};
       ::ppoll(fds.data(), fds.size(), &ts, nullptr);
-      now = mono_ns();
+      now = platform::monotonic_ns();
       const std::lock_guard<std::mutex> lock(mu);
       if ((fds[0].revents & POLLIN) != 0) {
         char drain[64];
@@ -843,8 +775,8 @@ struct DobotControllerSim::Impl {
   }
 };
 
-DobotControllerSim::DobotControllerSim(DobotSimConfig cfg, std::unique_ptr<SimPlant> plant)
-    : impl_(std::make_unique<Impl>(std::move(cfg), std::move(plant))) {}
+DobotControllerSim::DobotControllerSim(DobotSimConfig cfg)
+    : impl_(std::make_unique<Impl>(std::move(cfg))) {}
 
 DobotControllerSim::~DobotControllerSim() {
   stop();
@@ -891,10 +823,10 @@ bool DobotControllerSim::start(std::string& error) {
   }
   m.dash_port = bound_port(m.dash_listen);
   m.fb_port = bound_port(m.fb_listen);
-  m.plant->reset(m.cfg.q0_rad);
+  m.plant.reset(m.cfg.q0_rad);
   m.q_target = m.cfg.q0_rad;
   m.mode = m.cfg.start_powered_off ? kModePowerOff : kModeDisabled;
-  m.start_ns = mono_ns();
+  m.start_ns = platform::monotonic_ns();
   m.running.store(true, std::memory_order_release);
   m.thread = std::thread([&m] { m.run(); });
   return true;
@@ -1009,7 +941,7 @@ SimStats DobotControllerSim::stats() const {
 
 JointArray DobotControllerSim::q_rad() const {
   const std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->plant->q_rad();
+  return impl_->plant.measured(0).q_rad;
 }
 
 }  // namespace cr10::hal

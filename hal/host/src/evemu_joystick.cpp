@@ -1,7 +1,8 @@
 #include "hal_host/evemu_joystick.hpp"
 
-#include <charconv>
 #include <fstream>
+
+#include "hal_codec/text.hpp"
 
 namespace cr10::hal {
 namespace {
@@ -26,16 +27,6 @@ constexpr std::int64_t kLoopGapNs = 100'000'000;  // pause between loops of a lo
   return out;
 }
 
-template <typename T>
-[[nodiscard]] bool parse_num(std::string_view s, T& v, int base) {
-  if (s.empty()) {
-    return false;
-  }
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(s.data(), end, v, base);
-  return r.ec == std::errc{} && r.ptr == end;
-}
-
 // "sec.usec" as written by evemu ("%lu.%06u") -> ns.
 [[nodiscard]] bool parse_time(std::string_view s, std::int64_t& ns) {
   const std::size_t dot = s.find('.');
@@ -44,8 +35,9 @@ template <typename T>
   }
   std::int64_t sec = 0;
   std::int64_t usec = 0;
-  if (!parse_num(s.substr(0, dot), sec, 10) || !parse_num(s.substr(dot + 1), usec, 10) || sec < 0 ||
-      usec < 0 || sec > 1'000'000'000) {
+  if (!text::parse_integer(s.substr(0, dot), sec, 10) ||
+      !text::parse_integer(s.substr(dot + 1), usec, 10) || sec < 0 || usec < 0 ||
+      sec > 1'000'000'000) {
     return false;
   }
   ns = sec * 1'000'000'000 + usec * 1000;
@@ -104,7 +96,7 @@ bool parse_evemu(std::istream& in, const std::string& source, EvemuRecording& ou
                       std::to_string(f.size()));
         }
         for (std::size_t i = 0; i < 4; ++i) {
-          if (!parse_num(f[i], v[i], 16) || v[i] < 0 || v[i] > 0xffff) {
+          if (!text::parse_integer(f[i], v[i], 16) || v[i] < 0 || v[i] > 0xffff) {
             return fail("I: field " + std::to_string(i + 1) + " '" + std::string(f[i]) +
                         "' is not a 16-bit hex number");
           }
@@ -125,7 +117,7 @@ bool parse_evemu(std::istream& in, const std::string& source, EvemuRecording& ou
         }
         unsigned bytes[9] = {};
         for (std::size_t i = 0; i < want; ++i) {
-          if (!parse_num(f[i], bytes[i], 16) || bytes[i] > 0xff) {
+          if (!text::parse_integer(f[i], bytes[i], 16) || bytes[i] > 0xff) {
             return fail(std::string(1, kind) + ": '" + std::string(f[i]) + "' is not a hex byte");
           }
         }
@@ -147,12 +139,12 @@ bool parse_evemu(std::istream& in, const std::string& source, EvemuRecording& ou
                       std::to_string(f.size()) + " fields");
         }
         unsigned code = 0;
-        if (!parse_num(f[0], code, 16) || code >= kAbsAxisCount) {
+        if (!text::parse_integer(f[0], code, 16) || code >= kAbsAxisCount) {
           return fail("A: axis code '" + std::string(f[0]) + "' is not a hex ABS_* code");
         }
         int v[5] = {};
         for (std::size_t i = 1; i < f.size(); ++i) {
-          if (!parse_num(f[i], v[i - 1], 10)) {
+          if (!text::parse_integer(f[i], v[i - 1], 10)) {
             return fail("A: field " + std::to_string(i + 1) + " '" + std::string(f[i]) +
                         "' is not a decimal integer");
           }
@@ -168,7 +160,8 @@ bool parse_evemu(std::istream& in, const std::string& source, EvemuRecording& ou
       case 'S': {
         unsigned code = 0;
         int state = 0;
-        if (f.size() != 2 || !parse_num(f[0], code, 16) || !parse_num(f[1], state, 10)) {
+        if (f.size() != 2 || !text::parse_integer(f[0], code, 16) ||
+            !text::parse_integer(f[1], state, 10)) {
           return fail(std::string(1, kind) + ": needs 'code state'");
         }
         break;
@@ -188,13 +181,13 @@ bool parse_evemu(std::istream& in, const std::string& source, EvemuRecording& ou
         if (!parse_time(f[0], t)) {
           return fail("E: time '" + std::string(f[0]) + "' is not sec.usec");
         }
-        if (!parse_num(f[1], type, 16) || type > 0xffff) {
+        if (!text::parse_integer(f[1], type, 16) || type > 0xffff) {
           return fail("E: type '" + std::string(f[1]) + "' is not a hex event type");
         }
-        if (!parse_num(f[2], code, 16) || code > 0xffff) {
+        if (!text::parse_integer(f[2], code, 16) || code > 0xffff) {
           return fail("E: code '" + std::string(f[2]) + "' is not a hex event code");
         }
-        if (!parse_num(f[3], value, 10)) {
+        if (!text::parse_integer(f[3], value, 10)) {
           return fail("E: value '" + std::string(f[3]) + "' is not a decimal integer");
         }
         if (!out.events.empty() && t < out.events.back().time_ns) {

@@ -1,25 +1,18 @@
 #include "hal_host/replay_joystick.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <utility>
 
+#include "hal_codec/text.hpp"
+
 namespace cr10::hal {
 
 namespace {
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
+using text::trim;
 
 // Splits on commas into `fields` (views into `line`); reuses the vector's storage.
 void split(std::string_view line, std::vector<std::string_view>& fields) {
@@ -36,28 +29,13 @@ void split(std::string_view line, std::vector<std::string_view>& fields) {
   }
 }
 
-bool parse_double(std::string_view s, double& out) {
-  if (s.empty()) {
-    return false;
-  }
-  if (s.front() == '+') {
-    s.remove_prefix(1);
-  }
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-  return ec == std::errc() && end == s.data() + s.size();
-}
-
 bool parse_buttons(std::string_view s, std::uint32_t& out) {
   int base = 10;
   if (s.size() > 2 && s[0] == '0' && (s[1] == 'x' || s[1] == 'X')) {
     s.remove_prefix(2);
     base = 16;
   }
-  if (s.empty()) {
-    return false;
-  }
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out, base);
-  return ec == std::errc() && end == s.data() + s.size();
+  return text::parse_integer(s, out, base);
 }
 
 std::string where(std::string_view source, std::size_t line) {
@@ -163,11 +141,12 @@ bool parse_session_csv(std::string_view text, std::string_view source, std::vect
     } numbers[] = {{"t_s", col_t, &t}, {"vx", col_vx, &vx}, {"vy", col_vy, &vy}};
     for (const auto& n : numbers) {
       const std::string_view f = fields[static_cast<std::size_t>(n.col)];
-      if (!parse_double(f, *n.out)) {
+      const text::NumberStatus st = text::parse_number(f, *n.out);
+      if (st == text::NumberStatus::kNotNumber) {
         error = where(source, line_no) + n.name + " is not a number: '" + std::string(f) + "'";
         return false;
       }
-      if (!std::isfinite(*n.out)) {
+      if (st == text::NumberStatus::kNotFinite) {
         error = where(source, line_no) + n.name + " is not finite: '" + std::string(f) + "'";
         return false;
       }

@@ -2,10 +2,11 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
+
+#include "hal_codec/text.hpp"
 
 namespace cr10::hal {
 
@@ -30,13 +31,6 @@ double min_jerk(double x) {
 
 bool finite_in(double v, double lo, double hi) {
   return std::isfinite(v) && v >= lo && v <= hi;
-}
-
-bool parse_number(std::string_view text, double& out) {
-  const char* b = text.data();
-  const char* e = text.data() + text.size();
-  const auto r = std::from_chars(b, e, out);
-  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
 }
 
 const char* shape_name(TargetShape shape) {
@@ -269,7 +263,7 @@ bool parse_tracking_spec(std::string_view spec, TrackingParams& p, std::string& 
         p.persona = SpeedPersona::kConstant;
       } else if (value == "min-jerk") {
         p.persona = SpeedPersona::kMinJerk;
-      } else if (value.starts_with("power:") && parse_number(value.substr(6), p.persona_beta)) {
+      } else if (value.starts_with("power:") && text::parse_real(value.substr(6), p.persona_beta)) {
         p.persona = SpeedPersona::kPowerLaw;
       } else {
         error.assign("persona=").append(value).append(": constant, min-jerk or power:BETA");
@@ -278,7 +272,7 @@ bool parse_tracking_spec(std::string_view spec, TrackingParams& p, std::string& 
       continue;
     }
     double v = 0.0;
-    if (!parse_number(value, v)) {
+    if (!text::parse_real(value, v)) {
       error.assign(key).append("=").append(value).append(": not a number");
       return false;
     }

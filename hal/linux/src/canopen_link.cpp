@@ -15,18 +15,13 @@
 
 #include "hal_codec/canopen.hpp"
 #include "hal_linux/socketcan_transport.hpp"
+#include "platform/clock.hpp"
 #include "platform/seqlock.hpp"
 
 namespace cr10::hal {
 namespace {
 
 namespace co = cr10::hal::canopen;
-
-std::int64_t mono_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 std::int64_t to_ns(double s) noexcept {
   return static_cast<std::int64_t>(std::llround(s * 1e9));
@@ -688,16 +683,16 @@ struct CanopenLink::Impl {
   // ---- Threaded mode: the I/O thread. ----
   void run() noexcept {
     const std::int64_t period = sync_period_ns();
-    std::int64_t next = mono_ns() + period;
+    std::int64_t next = platform::monotonic_ns() + period;
     std::uint32_t reported = 0;
     while (running.load(std::memory_order_acquire)) {
-      std::int64_t now = mono_ns();
+      std::int64_t now = platform::monotonic_ns();
       const std::int64_t wait_ns = std::max<std::int64_t>(0, std::min(next - now, period));
       pollfd p{transport->poll_fd(), POLLIN, 0};
       const timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000),
                         static_cast<long>(wait_ns % 1'000'000'000)};
       (void)::ppoll(&p, p.fd >= 0 ? 1 : 0, &ts, nullptr);
-      now = mono_ns();
+      now = platform::monotonic_ns();
       receive_all(now);
       const std::uint32_t req = activate_request.load(std::memory_order_acquire);
       if (req != activate_seen) {
@@ -871,8 +866,9 @@ bool CanopenLink::activate(std::string& error) {
     }
   } else {
     const std::uint32_t req = m.activate_request.fetch_add(1, std::memory_order_acq_rel) + 1;
-    const std::int64_t deadline = mono_ns() + to_ns(m.activation_budget_s());
-    while (m.activate_done.load(std::memory_order_acquire) != req && mono_ns() < deadline) {
+    const std::int64_t deadline = platform::monotonic_ns() + to_ns(m.activation_budget_s());
+    while (m.activate_done.load(std::memory_order_acquire) != req &&
+           platform::monotonic_ns() < deadline) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     if (m.activate_done.load(std::memory_order_acquire) != req) {
@@ -892,7 +888,9 @@ bool CanopenLink::activate(std::string& error) {
   return true;
 }
 
-bool CanopenLink::activation_blocks() const noexcept { return impl_->mode == Mode::kThreaded; }
+bool CanopenLink::activation_blocks() const noexcept {
+  return impl_->mode == Mode::kThreaded;
+}
 
 void CanopenLink::deactivate() noexcept {
   Impl& m = *impl_;
@@ -908,8 +906,9 @@ void CanopenLink::deactivate() noexcept {
     return;
   }
   const std::uint32_t req = m.deactivate_request.fetch_add(1, std::memory_order_acq_rel) + 1;
-  const std::int64_t deadline = mono_ns() + 5 * m.sync_period_ns() + 50'000'000;
-  while (m.deactivate_done.load(std::memory_order_acquire) != req && mono_ns() < deadline) {
+  const std::int64_t deadline = platform::monotonic_ns() + 5 * m.sync_period_ns() + 50'000'000;
+  while (m.deactivate_done.load(std::memory_order_acquire) != req &&
+         platform::monotonic_ns() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   m.armed.store(false, std::memory_order_release);

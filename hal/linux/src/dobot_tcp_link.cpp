@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "hal_codec/dobot_reply.hpp"
+#include "platform/clock.hpp"
 #include "platform/seqlock.hpp"
 
 namespace cr10::hal {
@@ -33,12 +34,6 @@ namespace dobot = cr10::hal::dobot;
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr double kDegToRad = std::numbers::pi / 180.0;
-
-std::int64_t mono_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 std::int64_t to_ns(double s) noexcept {
   return static_cast<std::int64_t>(std::llround(s * 1e9));
@@ -261,112 +256,6 @@ std::string excerpt(std::string_view text) {
 
 }  // namespace
 
-double servo_period_s(const DobotLinkConfig& cfg) noexcept {
-  return static_cast<double>(cfg.servo_every_n_ticks) * cfg.tick_period_s;
-}
-
-bool validate(const DobotLinkConfig& cfg, std::string& error) {
-  auto bad = [&error](const char* key, const std::string& why) {
-    error = std::string(key) + ": " + why;
-    return false;
-  };
-  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
-  auto port_ok = [](int p) { return p > 0 && p < 65536; };
-  if (cfg.host.empty()) {
-    return bad("host", "empty");
-  }
-  if (!port_ok(cfg.dashboard_port)) {
-    return bad("dashboard_port", std::to_string(cfg.dashboard_port) + " not in [1, 65535]");
-  }
-  if (cfg.dialect == dobot::Dialect::kV3 && !port_ok(cfg.motion_port)) {
-    return bad("motion_port", std::to_string(cfg.motion_port) + " not in [1, 65535]");
-  }
-  if (!port_ok(cfg.feedback_port)) {
-    return bad("feedback_port", std::to_string(cfg.feedback_port) + " not in [1, 65535]");
-  }
-  if (cfg.servo_every_n_ticks < 1 || cfg.servo_every_n_ticks > 100) {
-    return bad("servo_every_n_ticks", std::to_string(cfg.servo_every_n_ticks) + " not in [1, 100]");
-  }
-  if (!in(cfg.tick_period_s, 0.001, 0.05)) {
-    return bad("tick_period_s", std::to_string(cfg.tick_period_s) + " s not in [0.001, 0.05]");
-  }
-  // ServoJ `t` range: V3 [0.02, 3600] s; V4 [0.004, 3600] s from V4.6.0 (interface guides).
-  const double t = servo_period_s(cfg);
-  const double t_min = cfg.dialect == dobot::Dialect::kV3 ? 0.02 : 0.004;
-  if (t < t_min - 1e-12) {
-    return bad("servo_every_n_ticks",
-               "ServoJ t = " + std::to_string(t) + " s is below the " +
-                   dobot::to_string(cfg.dialect) + " minimum " + std::to_string(t_min) +
-                   " s; send every " +
-                   std::to_string(static_cast<int>(std::ceil(t_min / cfg.tick_period_s - 1e-9))) +
-                   " ticks or more");
-  }
-  if (!in(cfg.servo_gain, 200.0, 1000.0)) {
-    return bad("servo_gain", std::to_string(cfg.servo_gain) + " not in [200, 1000]");
-  }
-  if (!in(cfg.servo_lookahead, 20.0, 100.0)) {
-    return bad("servo_lookahead", std::to_string(cfg.servo_lookahead) + " not in [20, 100]");
-  }
-  if (!in(cfg.connect_timeout_s, 1e-3, 60.0)) {
-    return bad("connect_timeout_s", "not in (0, 60] s");
-  }
-  if (!in(cfg.command_timeout_s, 1e-3, 60.0)) {
-    return bad("command_timeout_s", "not in (0, 60] s");
-  }
-  if (!in(cfg.servo_ack_timeout_s, 0.01, 5.0)) {
-    return bad("servo_ack_timeout_s",
-               std::to_string(cfg.servo_ack_timeout_s) + " s not in [0.01, 5]");
-  }
-  if (!in(cfg.enable_timeout_s, 1e-3, 120.0)) {
-    return bad("enable_timeout_s", "not in (0, 120] s");
-  }
-  if (!in(cfg.feedback_stale_s, 0.016, 5.0)) {
-    return bad("feedback_stale_s", std::to_string(cfg.feedback_stale_s) + " s not in [0.016, 5]");
-  }
-  if (!in(cfg.reconnect_backoff_min_s, 1e-3, 60.0) ||
-      !in(cfg.reconnect_backoff_max_s, cfg.reconnect_backoff_min_s, 600.0)) {
-    return bad("reconnect_backoff_min_s", "need 0 < min <= max <= 600 s");
-  }
-  if (!in(cfg.io_poll_interval_s, 1e-4, 0.01)) {
-    return bad("io_poll_interval_s", "not in [0.0001, 0.01] s");
-  }
-  if (!std::isfinite(cfg.enable_load_kg) || cfg.enable_load_kg > 100.0) {
-    return bad("enable_load_kg", "not finite or above 100 kg");
-  }
-  return true;
-}
-
-bool parse_link_spec(std::string_view spec, DobotLinkConfig& cfg, std::string& error) {
-  constexpr std::string_view kPrefix = "tcp:";
-  if (spec.substr(0, kPrefix.size()) != kPrefix) {
-    error = "link spec '" + std::string(spec) + "': expected tcp:HOST[:v3|v4]";
-    return false;
-  }
-  std::string_view rest = spec.substr(kPrefix.size());
-  DobotLinkConfig::Dialect dialect = cfg.dialect;
-  const std::size_t colon = rest.rfind(':');
-  if (colon != std::string_view::npos) {
-    const std::string_view tail = rest.substr(colon + 1);
-    if (dobot::iequals(tail, "v3")) {
-      dialect = dobot::Dialect::kV3;
-    } else if (dobot::iequals(tail, "v4")) {
-      dialect = dobot::Dialect::kV4;
-    } else {
-      error = "link spec '" + std::string(spec) + "': dialect '" + std::string(tail) +
-              "' is not v3 or v4";
-      return false;
-    }
-    rest = rest.substr(0, colon);
-  }
-  if (rest.empty() || rest.find(':') != std::string_view::npos) {
-    error = "link spec '" + std::string(spec) + "': missing or malformed host";
-    return false;
-  }
-  cfg.host = std::string(rest);
-  cfg.dialect = dialect;
-  return true;
-}
-
 struct DobotTcpLink::Impl {
   explicit Impl(DobotLinkConfig c) : cfg(std::move(c)) {
     label = "tcp:" + cfg.host + " (" + dobot::to_string(cfg.dialect) + ")";
@@ -513,7 +402,7 @@ struct DobotTcpLink::Impl {
     ack_count = 0;
     proto_fault = LinkFault::kNone;
     set_diag(std::string());
-    last_frame_rx_ns = mono_ns();
+    last_frame_rx_ns = platform::monotonic_ns();
     backoff_s = cfg.reconnect_backoff_min_s;
     connects.fetch_add(1, std::memory_order_relaxed);
     connected.store(true, std::memory_order_release);
@@ -538,7 +427,7 @@ struct DobotTcpLink::Impl {
     connected.store(false, std::memory_order_release);
     latch(why, text);
     fail_request("connection lost");
-    next_connect_ns = mono_ns() + to_ns(backoff_s);
+    next_connect_ns = platform::monotonic_ns() + to_ns(backoff_s);
   }
 
   void publish_frame(const std::uint8_t* bytes, std::int64_t rx_ns) noexcept {
@@ -573,7 +462,7 @@ struct DobotTcpLink::Impl {
       if (n < 0) {
         return transient_errno();
       }
-      const std::int64_t now = mono_ns();
+      const std::int64_t now = platform::monotonic_ns();
       const std::uint8_t* p = rx.data();
       const std::uint8_t* end = p + n;
       const std::uint8_t* frame = nullptr;
@@ -742,7 +631,7 @@ struct DobotTcpLink::Impl {
     const std::int64_t ack_timeout_ns = to_ns(cfg.servo_ack_timeout_s);
     const auto poll_ts = timespec{0, static_cast<long>(to_ns(cfg.io_poll_interval_s))};
     while (running.load(std::memory_order_acquire)) {
-      std::int64_t now = mono_ns();
+      std::int64_t now = platform::monotonic_ns();
       if (!connected.load(std::memory_order_acquire)) {
         fail_request("not connected");
         if (now >= next_connect_ns) {
@@ -751,7 +640,7 @@ struct DobotTcpLink::Impl {
             set_text(io_text, {"reconnect failed: ", io_error});
             set_diag(io_text);
             backoff_s = std::min(backoff_s * 2.0, cfg.reconnect_backoff_max_s);
-            next_connect_ns = mono_ns() + to_ns(backoff_s);
+            next_connect_ns = platform::monotonic_ns() + to_ns(backoff_s);
           }
         } else {
           const timespec ts{0, 2'000'000};
@@ -797,7 +686,7 @@ struct DobotTcpLink::Impl {
         disconnect(LinkFault::kConnectionLost, lost);
         continue;
       }
-      now = mono_ns();
+      now = platform::monotonic_ns();
       service_request();
       service_servo(now);
       // V4: every ServoJ is answered on the same port, in order. The oldest unanswered one
@@ -1008,9 +897,10 @@ bool DobotTcpLink::activate(std::string& error) {
   // A connection lost during the sequence (e.g. a reconnect refused while the controller still
   // holds the previous dashboard client) is retried until the connect deadline.
   const std::int64_t connect_deadline =
-      mono_ns() + to_ns(m.cfg.connect_timeout_s * 3.0 + m.cfg.reconnect_backoff_max_s);
+      platform::monotonic_ns() +
+      to_ns(m.cfg.connect_timeout_s * 3.0 + m.cfg.reconnect_backoff_max_s);
   for (;;) {
-    while (!connected() && mono_ns() < connect_deadline) {
+    while (!connected() && platform::monotonic_ns() < connect_deadline) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     if (!connected()) {
@@ -1023,7 +913,7 @@ bool DobotTcpLink::activate(std::string& error) {
     }
     const bool connection_changed =
         !connected() || m.connects.load(std::memory_order_acquire) != connects_before;
-    if (!connection_changed || mono_ns() >= connect_deadline) {
+    if (!connection_changed || platform::monotonic_ns() >= connect_deadline) {
       return false;
     }
   }
@@ -1046,7 +936,7 @@ bool DobotTcpLink::activate_once(std::string& error) {
   if (!checked_request(*this, w.view(), r, text, error)) {
     return false;
   }
-  const std::int64_t enable_deadline = mono_ns() + to_ns(m.cfg.enable_timeout_s);
+  const std::int64_t enable_deadline = platform::monotonic_ns() + to_ns(m.cfg.enable_timeout_s);
   std::int64_t mode = -1;
   for (;;) {
     if (!checked_request(*this, "RobotMode()", r, text, error)) {
@@ -1062,7 +952,7 @@ bool DobotTcpLink::activate_once(std::string& error) {
               ") after EnableRobot(); check GetErrorID() and clear the alarm";
       return false;
     }
-    if (mono_ns() > enable_deadline) {
+    if (platform::monotonic_ns() > enable_deadline) {
       error = "robot not enabled within " + std::to_string(m.cfg.enable_timeout_s) +
               " s after EnableRobot() (RobotMode " + std::to_string(mode) + ")";
       return false;
@@ -1071,9 +961,9 @@ bool DobotTcpLink::activate_once(std::string& error) {
   }
   // A frame received after the enable that shows the enabled state, so read() starts fresh.
   const std::uint64_t frames_before = m.frames.load(std::memory_order_acquire);
-  const std::int64_t frame_deadline = mono_ns() + 2 * to_ns(m.cfg.feedback_stale_s);
+  const std::int64_t frame_deadline = platform::monotonic_ns() + 2 * to_ns(m.cfg.feedback_stale_s);
   bool fresh = false;
-  while (!fresh && mono_ns() < frame_deadline) {
+  while (!fresh && platform::monotonic_ns() < frame_deadline) {
     Snapshot s;
     fresh = m.frames.load(std::memory_order_acquire) > frames_before && m.snapshot.try_load(s) &&
             mode_accepts_servo(s.fb.mode);
@@ -1087,7 +977,7 @@ bool DobotTcpLink::activate_once(std::string& error) {
             std::to_string(2.0 * m.cfg.feedback_stale_s) + " s";
     return false;
   }
-  m.arm_time_ns.store(mono_ns(), std::memory_order_release);
+  m.arm_time_ns.store(platform::monotonic_ns(), std::memory_order_release);
   {
     const std::lock_guard<std::mutex> lock(m.diag_mu);
     m.fault.store(static_cast<std::uint8_t>(LinkFault::kNone), std::memory_order_release);

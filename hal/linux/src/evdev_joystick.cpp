@@ -16,18 +16,13 @@
 
 #include "hal_linux/input_devices.hpp"
 #include "input_device_util.hpp"
+#include "platform/clock.hpp"
 #include "platform/seqlock.hpp"
 
 namespace cr10::hal {
 namespace {
 
 constexpr std::int64_t kNsPerMs = 1'000'000;
-
-[[nodiscard]] std::int64_t monotonic_ns() noexcept {
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 [[nodiscard]] std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(),
@@ -162,7 +157,7 @@ bool EvdevJoystick::Impl::open_path(const std::string& p, std::string& error) {
     device_name = n != nullptr ? n : "";
   }
   seed_from_device();
-  decoder.commit(monotonic_ns());
+  decoder.commit(platform::monotonic_ns());
   publish(decoder.state());
   return true;
 }
@@ -262,14 +257,14 @@ void EvdevJoystick::Impl::seed_from_device() noexcept {
 void EvdevJoystick::Impl::publish(JoystickState s) noexcept {
   s.sequence = ++sequence;
   last = s;
-  last_publish_ns = monotonic_ns();
+  last_publish_ns = platform::monotonic_ns();
   snapshot.store(to_plain(s));
 }
 
 void EvdevJoystick::Impl::publish_disconnected() noexcept {
   JoystickState s{};
   s.connected = false;
-  s.receive_time_ns = monotonic_ns();
+  s.receive_time_ns = platform::monotonic_ns();
   publish(s);
 }
 
@@ -278,7 +273,7 @@ bool EvdevJoystick::Impl::drain() noexcept {
     const std::int64_t t = monotonic_stamps
                                ? static_cast<std::int64_t>(e.input_event_sec) * 1'000'000'000 +
                                      static_cast<std::int64_t>(e.input_event_usec) * 1000
-                               : monotonic_ns();
+                               : platform::monotonic_ns();
     if (decoder.feed(InputEvent{t, e.type, e.code, e.value}) == FeedResult::kCommitted) {
       frames.fetch_add(1, std::memory_order_relaxed);
       publish(decoder.state());
@@ -308,7 +303,7 @@ bool EvdevJoystick::Impl::drain() noexcept {
         // libevdev's own state is correct even if the deltas did not close a frame.
         decoder.discard_frame();
         seed_from_device();
-        decoder.commit(monotonic_ns());
+        decoder.commit(platform::monotonic_ns());
         publish(decoder.state());
       }
       if (rc == -EAGAIN) {
@@ -347,7 +342,7 @@ void EvdevJoystick::Impl::run() noexcept {
       }
       continue;
     }
-    const std::int64_t since = monotonic_ns() - last_publish_ns;
+    const std::int64_t since = platform::monotonic_ns() - last_publish_ns;
     const std::int64_t wait_ns = std::max<std::int64_t>(kNsPerMs, heartbeat_ns - since);
     pollfd p[2] = {{fd, POLLIN, 0}, {wake_fd, POLLIN, 0}};
     const int n = ::poll(p, 2, static_cast<int>(wait_ns / kNsPerMs));
@@ -368,10 +363,10 @@ void EvdevJoystick::Impl::run() noexcept {
       publish_disconnected();
       continue;
     }
-    if (monotonic_ns() - last_publish_ns >= heartbeat_ns) {
+    if (platform::monotonic_ns() - last_publish_ns >= heartbeat_ns) {
       // Liveness: the device is open and silent because nothing moved.
       JoystickState s = last;
-      s.receive_time_ns = monotonic_ns();
+      s.receive_time_ns = platform::monotonic_ns();
       heartbeats.fetch_add(1, std::memory_order_relaxed);
       publish(s);
     }

@@ -5,6 +5,15 @@
 
 namespace cr10::platform {
 
+//! clock_gettime(CLOCK_MONOTONIC) [ns]: the time of every deadline, stamp and timeout. Never
+//! decreases. For code that reads the clock itself (I/O threads, simulators); the tick gets its
+//! time from a Clock. noexcept, no allocation, no lock; one vDSO call on common platforms.
+[[nodiscard]] std::int64_t monotonic_ns() noexcept;
+
+//! clock_gettime(CLOCK_REALTIME) [ns since the Unix epoch]: wall time, only to stamp data for
+//! others (it may jump); never for a deadline or an age. noexcept, no allocation, no lock.
+[[nodiscard]] std::int64_t realtime_ns() noexcept;
+
 //! A monotonic time source with an absolute sleep. Times are CLOCK_MONOTONIC nanoseconds.
 //!
 //! Real-time safety: both methods are noexcept, allocate nothing and take no lock.
@@ -22,7 +31,7 @@ class Clock {
 //! The system's CLOCK_MONOTONIC; sleeps with clock_nanosleep(TIMER_ABSTIME), restarted on EINTR.
 class MonotonicClock final : public Clock {
  public:
-  //! clock_gettime(CLOCK_MONOTONIC) [ns]. One vDSO call, no syscall on common platforms.
+  //! monotonic_ns() [ns].
   [[nodiscard]] std::int64_t now_ns() const noexcept override;
 
   //! Absolute sleep to deadline_ns [ns]; a signal does not shorten it.

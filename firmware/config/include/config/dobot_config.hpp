@@ -25,7 +25,7 @@
 //
 // Configuration time only: allocates and throws ConfigError with the key path.
 #include "config/yaml_reader.hpp"
-#include "hal_linux/dobot_tcp_link.hpp"
+#include "hal_codec/dobot_config.hpp"
 
 namespace cr10::config {
 

@@ -12,6 +12,8 @@
 #include <cstdint>
 #include <string_view>
 
+#include "hal_codec/text.hpp"
+
 namespace cr10::hal::dobot {
 
 //! Incremental framer of requests from a byte stream, with a fixed buffer. A request ends at the
@@ -63,8 +65,9 @@ struct Request {
 //! Parses `Name(a,b,key=value)`. Returns false if there is no name, no '(' or no final ')'.
 bool parse_request(std::string_view text, Request& out) noexcept;
 
-//! Parses a finite real number filling the whole token (surrounding spaces allowed).
-//! Returns false for empty text, trailing garbage, NaN or Inf.
-bool parse_real(std::string_view text, double& out) noexcept;
+//! Parses a finite real number filling the whole token (surrounding spaces and a leading '+'
+//! allowed). Returns false for empty text, trailing garbage, NaN or Inf. The tree's one number
+//! parser, text::parse_real (hal_codec/text.hpp).
+using text::parse_real;
 
 }  // namespace cr10::hal::dobot

@@ -4,7 +4,7 @@
 // come from inverse dynamics of the URDF model; sensors add seeded Gaussian noise.
 //
 // Deterministic: the same parameters, seed and call sequence give bit-identical outputs on any
-// standard library (the noise generator is our own, not std::normal_distribution).
+// standard library (the noise comes from the host HAL's Xoshiro256, not std::normal_distribution).
 // Real-time safety: construction copies the model and may throw std::invalid_argument on bad
 // parameters; every other method is allocation-free and noexcept. Not thread-safe.
 #include <array>
@@ -13,6 +13,7 @@
 #include "control/cr10_model.hpp"
 #include "control/types.hpp"
 #include "hal/types.hpp"
+#include "hal_host/xoshiro256.hpp"
 
 namespace cr10::hal {
 
@@ -74,8 +75,6 @@ class Cr10Plant {
   void substep(double h) noexcept;
   void servo_joint(int i, double r0, double rd, double h) noexcept;
   void sample_noise() noexcept;
-  double gaussian() noexcept;
-  std::uint64_t next_u64() noexcept;
 
   control::Cr10Model model_;
   Cr10PlantParams params_;
@@ -91,9 +90,7 @@ class Cr10Plant {
   double last_target_time_s_ = -1.0;
   double time_s_ = 0.0;
   std::uint64_t steps_ = 0;
-  std::array<std::uint64_t, 4> rng_{};
-  double spare_gaussian_ = 0.0;
-  bool has_spare_ = false;
+  Xoshiro256 rng_{1};  // sensor noise (Marsaglia polar); reseeded by reset()
   control::Vec6 noise_q_ = control::Vec6::Zero();
   control::Vec6 noise_qd_ = control::Vec6::Zero();
   control::Vec6 noise_tau_ = control::Vec6::Zero();

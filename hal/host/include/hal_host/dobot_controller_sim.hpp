@@ -20,31 +20,9 @@
 
 #include "hal/types.hpp"
 #include "hal_codec/dobot_command.hpp"
+#include "hal_host/cr10_plant.hpp"
 
 namespace cr10::hal {
-
-//! The simulated arm behind the protocol: joint servo tracking of position targets.
-class SimPlant {
- public:
-  virtual ~SimPlant() = default;
-  //! Places the arm at rest at q0 [rad].
-  virtual void reset(const JointArray& q0_rad) = 0;
-  //! Sets the joint position target [rad].
-  virtual void set_target(const JointArray& q_rad) = 0;
-  //! Advances the plant by dt [s].
-  virtual void step(double dt_s) = 0;
-  //! Measured joint positions [rad].
-  [[nodiscard]] virtual JointArray q_rad() const = 0;
-  //! Measured joint velocities [rad/s].
-  [[nodiscard]] virtual JointArray qd_radps() const = 0;
-  //! Joint torques [N·m].
-  [[nodiscard]] virtual JointArray tau_nm() const = 0;
-};
-
-//! A first-order joint tracker (time constant, speed cap) with RNEA torques of the CR10 model.
-//! time_constant_s > 0 [s], qd_max_radps > 0 [rad/s].
-[[nodiscard]] std::unique_ptr<SimPlant> make_first_order_plant(double time_constant_s,
-                                                               double qd_max_radps);
 
 //! How the simulator answers EnableRobot().
 enum class SimEnableBehaviour : std::uint8_t {
@@ -68,11 +46,18 @@ struct DobotSimConfig {
   double servo_t_min_s = -1.0;   //!< ServoJ t minimum [s]; < 0: V3 0.02, V4 0.004 (V4.6.0+)
   double enable_delay_s = 0.05;  //!< EnableRobot() to RobotMode 5 [s]
   double idle_after_s = 0.2;     //!< RUNNING (7) back to ENABLE (5) this long after the last ServoJ
-  bool start_powered_off = false;       //!< start in POWEROFF (3); PowerOn() takes power_on_time_s
-  double power_on_time_s = 0.5;         //!< (the real controller takes about 10 s)
-  double plant_time_constant_s = 0.02;  //!< default plant lag [s]
-  double plant_qd_max_radps = 3.0;      //!< default plant speed cap [rad/s]
-  std::uint8_t robot_type = 10;         //!< feedback RobotType: 10 = CR10, 120 = CR10A/CR10V2
+  bool start_powered_off = false;  //!< start in POWEROFF (3); PowerOn() takes power_on_time_s
+  double power_on_time_s = 0.5;    //!< (the real controller takes about 10 s)
+  std::uint8_t robot_type = 10;    //!< feedback RobotType: 10 = CR10, 120 = CR10A/CR10V2
+  //! The arm behind the protocol: Cr10Plant on the default CR10 model (servo lag, drive limits,
+  //! Newton-Euler torques, sensor noise seeded by plant.seed). Noise-free here, so that a frame
+  //! carries the plant's exact state; cr10-sim adds Cr10Plant's default noise.
+  Cr10PlantParams plant = [] {
+    Cr10PlantParams p;
+    p.q_noise_rad = 0.0;
+    p.qd_noise_radps = 0.0;
+    return p;
+  }();
 
   // Fault injection.
   double drop_after_s = 0.0;   //!< close every client once, this long after start (0: never)
@@ -85,7 +70,7 @@ struct DobotSimConfig {
   int truncate_every_n_frames = 0;  //!< send only truncate_keep_bytes of every Nth frame (0: never)
   std::size_t truncate_keep_bytes = 1000;  //!< bytes of a truncated frame sent, [1, 1439]
   bool start_mid_frame = false;            //!< a new feedback client first gets the tail of a frame
-  std::uint64_t seed = 1;                  //!< garbage bytes
+  std::uint64_t seed = 1;                  //!< garbage bytes (Xoshiro256)
 };
 
 //! One ServoJ the simulator accepted, in protocol units.
@@ -117,8 +102,8 @@ struct SimStats {
 //! ends it.
 class DobotControllerSim {
  public:
-  //! `plant` may be null: a first-order plant from the config is used.
-  explicit DobotControllerSim(DobotSimConfig cfg, std::unique_ptr<SimPlant> plant = nullptr);
+  //! Builds the plant from cfg.plant. Throws std::invalid_argument if cfg.plant.validate() fails.
+  explicit DobotControllerSim(DobotSimConfig cfg);
   ~DobotControllerSim();
   DobotControllerSim(const DobotControllerSim&) = delete;
   DobotControllerSim& operator=(const DobotControllerSim&) = delete;
@@ -156,7 +141,7 @@ class DobotControllerSim {
   [[nodiscard]] std::vector<SimServoRecord> servo_log() const;  //!< accepted ServoJ, oldest first
   [[nodiscard]] std::vector<std::string> request_log() const;   //!< every request received
   [[nodiscard]] SimStats stats() const;
-  [[nodiscard]] JointArray q_rad() const;  //!< plant joint positions [rad]
+  [[nodiscard]] JointArray q_rad() const;  //!< measured joint positions (as in the frames) [rad]
   [[nodiscard]] const DobotSimConfig& config() const noexcept;
 
  private:

@@ -1,0 +1,50 @@
+#pragma once
+// The configuration of a Dobot TCP/IP link (DobotTcpLink), its checks and its `--link` spec:
+// next to the codec, so that the configuration loader and the tools read it without linking the
+// Linux backend. Ranges from the Dobot TCP/IP Remote Control Interface Guides (V3 2024-01-05,
+// V4.5.1 2024-08-15) where they are the controller's.
+#include <string>
+#include <string_view>
+
+#include "hal_codec/dobot_command.hpp"
+
+namespace cr10::hal {
+
+//! Configuration of a DobotTcpLink. Validated by validate() (called by init()).
+struct DobotLinkConfig {
+  using Dialect = dobot::Dialect;
+  static constexpr Dialect kV3 = Dialect::kV3;
+  static constexpr Dialect kV4 = Dialect::kV4;
+
+  std::string host = "192.168.5.1";  //!< controller address (LAN1 default)
+  int dashboard_port = 29999;        //!< dashboard (V4: dashboard and motion)
+  int motion_port = 30003;           //!< motion commands, V3 only
+  int feedback_port = 30004;         //!< 8 ms feedback frames
+  Dialect dialect = Dialect::kV4;
+  int servo_every_n_ticks = 1;     //!< send a ServoJ every N ticks, [1, 100]
+  double tick_period_s = 0.008;    //!< the control tick period [s], [0.001, 0.05]
+  double servo_gain = 500.0;       //!< ServoJ `gain`, [200, 1000]
+  double servo_lookahead = 50.0;   //!< ServoJ `lookahead_time` (V3) / `aheadtime` (V4), [20, 100]
+  double connect_timeout_s = 2.0;  //!< per-socket connect timeout [s], (0, 60]
+  double command_timeout_s = 1.0;  //!< per dashboard request reply timeout [s], (0, 60]
+  //! V4: every ServoJ must be acknowledged on 29999 within this [s], [0.01, 5]; else a fault.
+  double servo_ack_timeout_s = 0.25;
+  double enable_timeout_s = 5.0;  //!< wait for RobotMode ENABLE after EnableRobot() [s]
+  double feedback_stale_s = 0.1;  //!< feedback older than this is a link fault [s], [0.016, 5]
+  double reconnect_backoff_min_s = 0.1;  //!< first reconnect delay [s]
+  double reconnect_backoff_max_s = 2.0;  //!< reconnect delay cap (doubles up to it) [s]
+  double io_poll_interval_s = 0.001;     //!< I/O thread poll timeout [s], [0.0001, 0.01]
+  double enable_load_kg = -1.0;          //!< EnableRobot(load) if >= 0, else EnableRobot() [kg]
+};
+
+//! Checks every field's range. Returns false with "key: reason" in `error`.
+bool validate(const DobotLinkConfig& cfg, std::string& error);
+
+//! The ServoJ `t` the link sends: servo_every_n_ticks * tick_period_s [s].
+[[nodiscard]] double servo_period_s(const DobotLinkConfig& cfg) noexcept;
+
+//! Parses "tcp:HOST", "tcp:HOST:v3" or "tcp:HOST:v4" into cfg.host and cfg.dialect (other fields
+//! unchanged). Returns false with a message in `error` on a malformed spec.
+bool parse_link_spec(std::string_view spec, DobotLinkConfig& cfg, std::string& error);
+
+}  // namespace cr10::hal
