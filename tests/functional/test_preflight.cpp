@@ -112,14 +112,31 @@ TEST_CASE("the simulated setup passes with realtime only advisory", "[preflight]
   CHECK(report.find("dialect") == nullptr);
 }
 
+namespace {
+
+//! Points `o` at a configuration whose link.dobot section gives these ports (the preflight
+//! probes the ports cr10-teleop would connect to: the configuration's).
+void use_ports(PreflightOptions& o, int dashboard, int feedback, int motion) {
+  static int n = 0;
+  const std::filesystem::path dir = temp_dir(("ports" + std::to_string(++n)).c_str());
+  const std::filesystem::path file = dir / "ports.yaml";
+  std::ofstream out(file);
+  out << "model_file: " << CR10_SOURCE_DIR << "/config/cr10_model.yaml\n"
+      << "link:\n  dobot:\n    dashboard_port: " << dashboard << "\n    feedback_port: " << feedback
+      << "\n    motion_port: " << motion << "\n";
+  out.close();
+  REQUIRE(out);
+  o.config_path = file.string();
+}
+
+}  // namespace
+
 TEST_CASE("a hardware link makes realtime required", "[preflight]") {
   Listener dash;
   Listener feedback;
   PreflightOptions o = sim_options();
   o.link_spec = "tcp:127.0.0.1";
-  o.dashboard_port = dash.port();
-  o.feedback_port = feedback.port();
-  o.motion_port = closed_port();
+  use_ports(o, dash.port(), feedback.port(), closed_port());
   const auto report = cr10::app::run_preflight(o);
   const auto* rt = report.find("realtime");
   REQUIRE(rt != nullptr);
@@ -135,9 +152,8 @@ TEST_CASE("an unreachable controller fails the link row, a closed motion port me
   Listener feedback;
   PreflightOptions o = sim_options();
   o.try_realtime = false;
-  o.dashboard_port = dash.port();
-  o.feedback_port = feedback.port();
-  o.motion_port = closed_port();
+  const int closed = closed_port();
+  use_ports(o, dash.port(), feedback.port(), closed);
 
   SECTION("both ports listen, motion port closed: reachable, V4") {
     o.link_spec = "tcp:127.0.0.1";
@@ -150,7 +166,7 @@ TEST_CASE("an unreachable controller fails the link row, a closed motion port me
   }
   SECTION("a V3 controller (motion port listening) configured as v4 is flagged") {
     Listener motion;
-    o.motion_port = motion.port();
+    use_ports(o, dash.port(), feedback.port(), motion.port());
     o.link_spec = "tcp:127.0.0.1:v4";
     const auto report = cr10::app::run_preflight(o);
     REQUIRE(report.find("dialect") != nullptr);
@@ -158,7 +174,7 @@ TEST_CASE("an unreachable controller fails the link row, a closed motion port me
     CHECK(report.find("dialect")->detail.find("mismatch") != std::string::npos);
   }
   SECTION("dashboard refused: link fails, verdict fails") {
-    o.dashboard_port = closed_port();
+    use_ports(o, closed, feedback.port(), closed);
     o.link_spec = "tcp:127.0.0.1";
     const auto report = cr10::app::run_preflight(o);
     CHECK_FALSE(report.find("link")->ok);
@@ -166,7 +182,7 @@ TEST_CASE("an unreachable controller fails the link row, a closed motion port me
     CHECK_FALSE(report.ok());
   }
   SECTION("feedback port closed: link fails") {
-    o.feedback_port = closed_port();
+    use_ports(o, dash.port(), closed, closed);
     o.link_spec = "tcp:127.0.0.1";
     const auto report = cr10::app::run_preflight(o);
     CHECK_FALSE(report.find("link")->ok);

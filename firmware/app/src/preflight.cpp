@@ -21,10 +21,11 @@
 #include <thread>
 
 #include "app/backends.hpp"
+#include "config/dobot_config.hpp"
 #include "config/teleop_config.hpp"
+#include "hal_codec/dobot_config.hpp"
 #include "hal_codec/gamepad_decoder.hpp"
 #include "hal_codec/joystick_spec.hpp"
-#include "hal_linux/dobot_tcp_link.hpp"
 #include "hal_linux/input_devices.hpp"
 
 namespace cr10::app {
@@ -275,7 +276,8 @@ const char* probe_text(PortProbe p) {
   return "?";
 }
 
-void check_link(const PreflightOptions& o, std::vector<CheckRow>& rows) {
+void check_link(const PreflightOptions& o, const config::TeleopConfig* config,
+                std::vector<CheckRow>& rows) {
   const std::string& spec = o.link_spec;
   if (spec == "sim") {
     rows.push_back(row("link", CheckNeed::kRequired, true,
@@ -297,8 +299,16 @@ void check_link(const PreflightOptions& o, std::vector<CheckRow>& rows) {
                        "unknown link '" + spec + "' (sim, tcp:HOST[:v3|v4], can:IFACE)"));
     return;
   }
-  hal::DobotLinkConfig cfg;
+  hal::DobotLinkConfig cfg;  // the ports and dialect cr10-teleop would use
   std::string error;
+  if (config != nullptr) {
+    try {
+      cfg = config::load_dobot_link_config(config->link, config->source, config->core.period_s);
+    } catch (const std::exception& e) {
+      rows.push_back(row("link", CheckNeed::kRequired, false, e.what()));
+      return;
+    }
+  }
   if (!hal::parse_link_spec(spec, cfg, error)) {
     rows.push_back(row("link", CheckNeed::kRequired, false, spec + ": " + error));
     return;
@@ -307,14 +317,14 @@ void check_link(const PreflightOptions& o, std::vector<CheckRow>& rows) {
   std::string m_dash;
   std::string m_fb;
   std::string m_motion;
-  const PortProbe dash = probe_tcp_port(cfg.host, o.dashboard_port, o.connect_timeout_s, m_dash);
+  const PortProbe dash = probe_tcp_port(cfg.host, cfg.dashboard_port, o.connect_timeout_s, m_dash);
   const PortProbe fb = dash == PortProbe::kOpen
-                           ? probe_tcp_port(cfg.host, o.feedback_port, o.connect_timeout_s, m_fb)
+                           ? probe_tcp_port(cfg.host, cfg.feedback_port, o.connect_timeout_s, m_fb)
                            : PortProbe::kError;
   std::ostringstream d;
-  d << cfg.host << ": dashboard " << o.dashboard_port << " " << probe_text(dash);
+  d << cfg.host << ": dashboard " << cfg.dashboard_port << " " << probe_text(dash);
   if (dash == PortProbe::kOpen) {
-    d << ", feedback " << o.feedback_port << " " << probe_text(fb);
+    d << ", feedback " << cfg.feedback_port << " " << probe_text(fb);
   }
   const bool ok = dash == PortProbe::kOpen && fb == PortProbe::kOpen;
   if (dash != PortProbe::kOpen) {
@@ -332,13 +342,13 @@ void check_link(const PreflightOptions& o, std::vector<CheckRow>& rows) {
     return;
   }
   // V4 has no listener on 30003; V3 (>= 3.5.2) takes motion there (dobot-protocol reference).
-  const PortProbe motion = probe_tcp_port(cfg.host, o.motion_port, o.connect_timeout_s, m_motion);
+  const PortProbe motion = probe_tcp_port(cfg.host, cfg.motion_port, o.connect_timeout_s, m_motion);
   const auto guessed =
       motion == PortProbe::kOpen ? hal::DobotLinkConfig::kV3 : hal::DobotLinkConfig::kV4;
   const char* guessed_name = guessed == hal::DobotLinkConfig::kV3 ? "V3" : "V4";
   const char* configured_name = cfg.dialect == hal::DobotLinkConfig::kV3 ? "V3" : "V4";
   std::ostringstream dd;
-  dd << "motion port " << o.motion_port << " " << probe_text(motion) << ": looks like "
+  dd << "motion port " << cfg.motion_port << " " << probe_text(motion) << ": looks like "
      << guessed_name;
   bool dialect_ok = true;
   if (explicit_dialect) {
@@ -434,7 +444,7 @@ PreflightReport run_preflight(const PreflightOptions& options) {
     report.rows.push_back(
         row("joystick", CheckNeed::kRequired, false, "not checked: the configuration is invalid"));
   }
-  check_link(options, report.rows);
+  check_link(options, config_ok ? &config : nullptr, report.rows);
   return report;
 }
 

@@ -49,10 +49,9 @@ struct PreflightOptions {
   std::string link_spec = "sim";                  //!< --link
   platform::RealtimeRequest realtime_request{};   //!< what --realtime would ask for
   bool try_realtime = true;        //!< run enter_realtime() in a probe thread (else limits only)
-  double connect_timeout_s = 1.0;  //!< per TCP connect [s], (0, 30]
-  int dashboard_port = 29999;      //!< Dobot dashboard port (dobot-protocol reference, section 3)
-  int feedback_port = 30004;       //!< Dobot 8 ms feedback port
-  int motion_port = 30003;         //!< Dobot V3 motion port (V4 has no listener there)
+  double connect_timeout_s = 1.0;  //!< per TCP connect of a probe [s], (0, 30]
+  // The Dobot ports probed are the configuration's (`link.dobot`, defaults DobotLinkConfig's),
+  // the ones cr10-teleop would connect to.
   std::string input_dir = "/dev/input";  //!< where gamepads are looked for
 };
 
