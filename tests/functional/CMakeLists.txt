@@ -151,3 +151,7 @@ cr10_test(test_telemetry SOURCES test_telemetry.cpp LIBS firmware_app firmware_c
 add_dependencies(test_telemetry cr10-teleop cr10-plot)
 target_compile_definitions(test_telemetry PRIVATE CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>"
                            CR10_PLOT_BIN="${CMAKE_BINARY_DIR}/bin/cr10-plot")
+# The telemetry producer and sender thread allocate nothing after open (every thread counted).
+cr10_test(test_telemetry_noalloc
+  SOURCES test_telemetry_noalloc.cpp
+  LIBS firmware_app firmware_config alloc_counter Threads::Threads)
