@@ -41,6 +41,38 @@ double nearest_rank(std::vector<double> v, double q) {
   return v[idx];
 }
 
+// The intended path of path_fidelity: the stick integrated at k_v from the measured TCP at the
+// stroke's onset (the last sample before the window with the stick at rest). False when the
+// inputs do not fit together (no window, unequal lengths, k_v not finite).
+bool intended_path(const std::vector<double>& t_s, const std::vector<double>& x_m,
+                   const std::vector<double>& y_m, const std::vector<double>& joy_vx,
+                   const std::vector<double>& joy_vy, double k_v_mps, const MotionWindow& window,
+                   std::size_t& onset, std::vector<double>& ix, std::vector<double>& iy) {
+  const std::size_t n = t_s.size();
+  if (!window.found || window.last >= n || x_m.size() != n || y_m.size() != n ||
+      joy_vx.size() != n || joy_vy.size() != n || !std::isfinite(k_v_mps)) {
+    return false;
+  }
+  onset = window.first;
+  while (onset > 0 && (joy_vx[onset] != 0.0 || joy_vy[onset] != 0.0)) {
+    --onset;
+  }
+  ix.reserve(n - onset);
+  iy.reserve(n - onset);
+  double px = x_m[onset];
+  double py = y_m[onset];
+  ix.push_back(px);
+  iy.push_back(py);
+  for (std::size_t k = onset + 1; k < n; ++k) {
+    const double dt = t_s[k] - t_s[k - 1];
+    px += k_v_mps * joy_vx[k - 1] * dt;
+    py += k_v_mps * joy_vy[k - 1] * dt;
+    ix.push_back(px);
+    iy.push_back(py);
+  }
+  return true;
+}
+
 }  // namespace
 
 MotionWindow find_motion_window(const std::vector<double>& t_s, const std::vector<double>& x,
@@ -123,33 +155,14 @@ PathFidelity path_fidelity(const std::vector<double>& t_s, const std::vector<dou
                            const std::vector<double>& joy_vy, double k_v_mps,
                            const MotionWindow& window, const CancelCheck& cancel) {
   PathFidelity f;
-  const std::size_t n = t_s.size();
-  if (!window.found || window.last >= n || x_m.size() != n || y_m.size() != n ||
-      joy_vx.size() != n || joy_vy.size() != n || !std::isfinite(k_v_mps)) {
-    return f;
-  }
-  std::size_t onset = window.first;
-  while (onset > 0 && (joy_vx[onset] != 0.0 || joy_vy[onset] != 0.0)) {
-    --onset;
-  }
-  f.onset = onset;
   std::vector<double> ix;
   std::vector<double> iy;
-  ix.reserve(n - onset);
-  iy.reserve(n - onset);
-  double px = x_m[onset];
-  double py = y_m[onset];
-  ix.push_back(px);
-  iy.push_back(py);
-  bool finite = std::isfinite(px) && std::isfinite(py);
-  for (std::size_t k = onset + 1; k < n; ++k) {
-    const double dt = t_s[k] - t_s[k - 1];
-    px += k_v_mps * joy_vx[k - 1] * dt;
-    py += k_v_mps * joy_vy[k - 1] * dt;
-    ix.push_back(px);
-    iy.push_back(py);
+  if (!intended_path(t_s, x_m, y_m, joy_vx, joy_vy, k_v_mps, window, f.onset, ix, iy)) {
+    return f;
   }
-  finite = finite && std::isfinite(px) && std::isfinite(py);  // a NaN or Inf stays to the end
+  // A NaN or Inf in the intended path stays to its end.
+  bool finite = std::isfinite(ix.front()) && std::isfinite(iy.front()) &&
+                std::isfinite(ix.back()) && std::isfinite(iy.back());
   for (std::size_t i = window.first; i <= window.last && finite; ++i) {
     finite = std::isfinite(x_m[i]) && std::isfinite(y_m[i]);
   }
@@ -160,7 +173,7 @@ PathFidelity path_fidelity(const std::vector<double>& t_s, const std::vector<dou
   const PolylineDistance intended(std::move(ix), std::move(iy));
   double sum = 0.0;
   std::size_t count = 0;
-  std::size_t hint = window.first - onset;  // the intended point of the same tick
+  std::size_t hint = window.first - f.onset;  // the intended point of the same tick
   for (std::size_t i = window.first; i <= window.last; ++i) {
     if ((i - window.first) % kCancelCheckInterval == 0 && cancel_requested(cancel)) {
       f.cancelled = true;
@@ -183,30 +196,10 @@ PathFidelity path_fidelity_brute_force(const std::vector<double>& t_s,
                                        const std::vector<double>& joy_vy, double k_v_mps,
                                        const MotionWindow& window) {
   PathFidelity f;
-  const std::size_t n = t_s.size();
-  if (!window.found || window.last >= n || x_m.size() != n || y_m.size() != n ||
-      joy_vx.size() != n || joy_vy.size() != n || !std::isfinite(k_v_mps)) {
-    return f;
-  }
-  std::size_t onset = window.first;
-  while (onset > 0 && (joy_vx[onset] != 0.0 || joy_vy[onset] != 0.0)) {
-    --onset;
-  }
-  f.onset = onset;
   std::vector<double> ix;
   std::vector<double> iy;
-  ix.reserve(n - onset);
-  iy.reserve(n - onset);
-  double px = x_m[onset];
-  double py = y_m[onset];
-  ix.push_back(px);
-  iy.push_back(py);
-  for (std::size_t k = onset + 1; k < n; ++k) {
-    const double dt = t_s[k] - t_s[k - 1];
-    px += k_v_mps * joy_vx[k - 1] * dt;
-    py += k_v_mps * joy_vy[k - 1] * dt;
-    ix.push_back(px);
-    iy.push_back(py);
+  if (!intended_path(t_s, x_m, y_m, joy_vx, joy_vy, k_v_mps, window, f.onset, ix, iy)) {
+    return f;
   }
   double sum = 0.0;
   std::size_t count = 0;
