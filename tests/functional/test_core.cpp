@@ -19,6 +19,7 @@
 #include "manual_joystick.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -87,10 +88,7 @@ double qd_norm(const TickRecord& r) {
 }
 
 std::string read_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  return cr10::test::slurp(path);
 }
 
 cr10::app::RunSummary run_pattern(const std::string& spec, cr10::control::ShapingMode mode,

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 #include <vector>
+#include "test_files.hpp"
 
 extern char** environ;
 
@@ -25,10 +26,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 std::string read_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  return cr10::test::slurp(path);
 }
 
 //! A child process with stdout and stderr in files.

@@ -20,6 +20,7 @@
 
 #include "analysis/csv.hpp"
 #include "hal_host/replay_joystick.hpp"
+#include "test_files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -32,19 +33,12 @@ struct Run {
 };
 
 fs::path temp_dir() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("cr10_study_tools_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir = cr10::test::process_temp_dir("study_tools");
   return dir;
 }
 
 std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return cr10::test::slurp(p);
 }
 
 Run run(const std::string& bin, const std::string& args) {

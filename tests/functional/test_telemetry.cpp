@@ -32,6 +32,7 @@
 #include "app/status_line.hpp"
 #include "app/telemetry.hpp"
 #include "config/teleop_config.hpp"
+#include "test_files.hpp"
 
 extern char** environ;
 
@@ -40,10 +41,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 std::string read_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  return cr10::test::slurp(path);
 }
 
 //! Runs a program to its end with stdout and stderr in files; returns the wait status (or -1

@@ -17,6 +17,7 @@
 #include "app/runner.hpp"
 #include "config/teleop_config.hpp"
 #include "hal_host/tracking_joystick.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -118,10 +119,7 @@ LoopRun run_loop(const std::string& spec, cr10::control::ShapingMode mode, std::
 using cr10::control::ShapingMode;
 
 std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  return cr10::test::slurp(path);
 }
 
 }  // namespace

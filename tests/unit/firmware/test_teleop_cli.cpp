@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "test_files.hpp"
 
 namespace {
 
@@ -21,20 +22,12 @@ struct Run {
 };
 
 std::filesystem::path temp_dir() {
-  static const std::filesystem::path dir = [] {
-    std::filesystem::path d =
-        std::filesystem::temp_directory_path() / ("cr10_teleop_cli_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(d);
-    return d;
-  }();
+  static const std::filesystem::path dir = cr10::test::process_temp_dir("teleop_cli");
   return dir;
 }
 
 std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return cr10::test::slurp(p);
 }
 
 Run run(const std::string& args) {

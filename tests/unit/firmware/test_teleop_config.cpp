@@ -16,6 +16,7 @@
 #include "config/dobot_config.hpp"
 #include "config/model_config.hpp"
 #include "config/teleop_config.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -32,12 +33,7 @@ std::string read_text(const std::string& path) {
 }
 
 std::filesystem::path temp_dir() {
-  static const std::filesystem::path dir = [] {
-    std::filesystem::path d = std::filesystem::temp_directory_path() /
-                              ("cr10_teleop_config_test_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(d);
-    return d;
-  }();
+  static const std::filesystem::path dir = cr10::test::process_temp_dir("teleop_config_test");
   return dir;
 }
 

@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 #include <vector>
+#include "test_files.hpp"
 
 extern char** environ;
 
@@ -31,19 +32,12 @@ using Clock = std::chrono::steady_clock;
 constexpr double kHangBound_s = 10.0;
 
 fs::path temp_dir() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("cr10_interrupt_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir = cr10::test::process_temp_dir("interrupt");
   return dir;
 }
 
 std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return cr10::test::slurp(p);
 }
 
 struct Child {
