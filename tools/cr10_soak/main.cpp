@@ -256,7 +256,8 @@ int check(const CheckOptions& o) {
         continue;
       }
       // Commanded motion within the speed and acceleration limits, tick to tick.
-      if (std::fabs(q - q_prev) > lim.qd_max_radps(e) * dt * tol + 1e-7) {
+      // As below: the tick's own dt may be 2 us longer than the logged difference.
+      if (std::fabs(q - q_prev) > lim.qd_max_radps(e) * (dt + 2e-6) * tol + 1e-7) {
         v.add("step-speed", line,
               "q_cmd" + std::to_string(j + 1) + " moved " + std::to_string(q - q_prev) +
                   " rad in " + std::to_string(dt) + " s");
