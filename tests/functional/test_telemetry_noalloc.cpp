@@ -33,6 +33,23 @@ struct Receiver {
     REQUIRE(::bind(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0);
   }
   ~Receiver() { ::close(fd); }
+  //! Takes datagrams until `target` have arrived in all; false after 10 s (a hang, not a speed
+  //! limit: the sender gets all the time it needs). No allocation.
+  bool receive_until(std::uint64_t target) {
+    const auto guard = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    char buf[4096];
+    while (received < target) {
+      if (::recv(fd, buf, sizeof buf, MSG_DONTWAIT) > 0) {
+        ++received;
+      } else if (std::chrono::steady_clock::now() > guard) {
+        return false;
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+    return true;
+  }
+  std::uint64_t received = 0;
 };
 
 }  // namespace
@@ -62,33 +79,35 @@ TEST_CASE("telemetry: offer() and the sender thread allocate nothing after open 
     r.joy_vx = static_cast<float>(std::sin(1e-3 * static_cast<double>(k)));
   };
   std::uint64_t k = 0;
-  for (; k < 200; ++k) {  // warm-up outside the count
+  for (; k < 40; ++k) {  // warm-up outside the count
     next(k);
     sender.offer(r);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  REQUIRE(rx.receive_until(k));
 
   std::uint64_t allocations = 0;
+  bool all_arrived = true;
   {
     cr10::test::ProcessAllocationScope scope;
-    // Bursts below the ring's capacity, with room for the sender to drain them: most records
-    // are sent (a slow machine drops some, counted; the count relation is checked below).
-    for (int burst = 0; burst < 400; ++burst) {
-      for (int i = 0; i < 250; ++i, ++k) {
+    // Bursts far below the ring's capacity and the receiver's socket buffer (about 90 of these
+    // datagrams), each received before the next is offered: nothing overflows however slow the
+    // sender (a sanitizer build), so every record goes the whole way.
+    for (int burst = 0; burst < 2500 && all_arrived; ++burst) {
+      for (int i = 0; i < 40; ++i, ++k) {
         next(k);
         sender.offer(r);
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      all_arrived = rx.receive_until(k);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
     allocations = scope.allocations();
   }
+  REQUIRE(all_arrived);
   sender.stop();
   const cr10::app::TelemetryStats st = sender.stats();
   INFO("offered " << st.offered << ", sent " << st.sent << ", ring drops " << st.ring_drops
                   << ", send errors " << st.send_errors);
   CHECK(st.offered == k);
-  CHECK(st.sent + st.ring_drops + st.send_errors == st.offered);
-  CHECK(st.sent >= 50000U);  // the sending path itself ran, not only the drops
+  CHECK(st.sent == k);  // every record formatted and sent: the whole path ran
+  CHECK(st.ring_drops == 0U);
   CHECK(allocations == 0U);
 }
