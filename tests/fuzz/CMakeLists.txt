@@ -73,7 +73,7 @@ cr10_fuzz(fuzz_evemu_parser
   INCLUDES ${CR10_SOURCE_DIR}/hal/host/include ${CR10_FUZZ_CODEC_INCLUDES})
 cr10_fuzz(fuzz_session_csv
   SOURCES ${CR10_SOURCE_DIR}/hal/host/src/replay_joystick.cpp
-  INCLUDES ${CR10_SOURCE_DIR}/hal/host/include ${CR10_SOURCE_DIR}/hal/include)
+  INCLUDES ${CR10_SOURCE_DIR}/hal/host/include ${CR10_FUZZ_CODEC_INCLUDES})
 cr10_fuzz(fuzz_tracing_session
   SOURCES ${CR10_SOURCE_DIR}/tools/analysis/src/tracing_session.cpp
           ${CR10_SOURCE_DIR}/tools/analysis/src/savitzky_golay.cpp
