@@ -80,7 +80,7 @@ cr10_fuzz(fuzz_tracing_session
           ${CR10_SOURCE_DIR}/tools/analysis/src/reference_inputs.cpp
           ${CR10_SOURCE_DIR}/hal/host/src/replay_joystick.cpp
   INCLUDES ${CR10_SOURCE_DIR}/tools/analysis/include ${CR10_SOURCE_DIR}/hal/host/include
-           ${CR10_SOURCE_DIR}/hal/include
+           ${CR10_FUZZ_CODEC_INCLUDES}
   LIBS control Eigen3::Eigen)
 cr10_fuzz(fuzz_run_log
   SOURCES ${CR10_SOURCE_DIR}/tools/analysis/src/run_log.cpp

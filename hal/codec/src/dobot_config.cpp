@@ -7,8 +7,6 @@
 
 namespace cr10::hal {
 
-namespace dobot = cr10::hal::dobot;
-
 double servo_period_s(const DobotLinkConfig& cfg) noexcept {
   return static_cast<double>(cfg.servo_every_n_ticks) * cfg.tick_period_s;
 }
