@@ -342,7 +342,18 @@ TEST_CASE("a robot alarm from cr10-sim is logged as a robot fault with its cause
   CHECK(err.find("FAULT robot-alarm: the robot reports an alarm") != std::string::npos);
   const Log log = read_log(log_path);
   REQUIRE(!log.rows.empty());
-  CHECK(log.rows.back()[log.col("fault_causes")] == "robot-alarm");
+  // The first fault is the alarm, classified as a robot fault. Later causes may join it while
+  // the arm holds in FAULT (a feedback stall on a loaded machine under the sanitizers is a real
+  // feedback-stale fault, and the product reports it as such).
+  std::string first_causes;
+  for (const auto& row : log.rows) {
+    if (row[log.col("fault_causes")] != "none" && !row[log.col("fault_causes")].empty()) {
+      first_causes = row[log.col("fault_causes")];
+      break;
+    }
+  }
+  CHECK(first_causes == "robot-alarm");
+  CHECK(log.rows.back()[log.col("fault_causes")].find("robot-alarm") != std::string::npos);
   kill(sim.pid, SIGTERM);
   wait_for(sim, 5.0);
   std::remove(cfg.c_str());
