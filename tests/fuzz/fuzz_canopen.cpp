@@ -22,24 +22,7 @@ using namespace cr10::hal::canopen;
 
 namespace {
 
-class Bytes {
- public:
-  Bytes(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
-  template <typename T>
-  T take() {
-    T v{};
-    const std::size_t k = std::min(sizeof(T), n_);
-    std::memcpy(&v, p_, k);
-    p_ += k;
-    n_ -= k;
-    return v;
-  }
-  [[nodiscard]] std::size_t left() const { return n_; }
-
- private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-};
+using cr10::fuzz::Bytes;
 
 bool same_frame(const CanFrame& a, const CanFrame& b) {
   return a.id == b.id && a.len == b.len && a.data == b.data;

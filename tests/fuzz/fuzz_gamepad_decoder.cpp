@@ -21,24 +21,7 @@ using namespace cr10::hal;
 
 namespace {
 
-class Bytes {
- public:
-  Bytes(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
-  template <typename T>
-  T take() {
-    T v{};
-    const std::size_t k = std::min(sizeof(T), n_);
-    std::memcpy(&v, p_, k);
-    p_ += k;
-    n_ -= k;
-    return v;
-  }
-  [[nodiscard]] std::size_t left() const { return n_; }
-
- private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-};
+using cr10::fuzz::Bytes;
 
 // Codes a gamepad sends; the fuzzer picks among them most of the time so mapped inputs move.
 constexpr int kKeys[] = {BTN_TR,        BTN_TL,         BTN_SELECT,  BTN_START,

@@ -112,25 +112,7 @@ void on_request(std::string_view text) {
   }
 }
 
-// Reads fixed-size values off the input; zeros once it runs out.
-class Bytes {
- public:
-  Bytes(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
-  template <typename T>
-  T take() {
-    T v{};
-    const std::size_t k = std::min(sizeof(T), n_);
-    std::memcpy(&v, p_, k);
-    p_ += k;
-    n_ -= k;
-    return v;
-  }
-  [[nodiscard]] bool empty() const { return n_ == 0; }
-
- private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-};
+using cr10::fuzz::Bytes;
 
 // Builds a request with the command writer from input bytes, frames it (split in two at a byte
 // the input chooses) and parses it back: the writer's output is what the server side reads.
