@@ -21,3 +21,17 @@ add_library(control_q16 STATIC src/shaping_q16.cpp)
 target_include_directories(control_q16 SYSTEM PRIVATE ${LIBFIXMATH_INCLUDE_DIR})
 target_link_libraries(control_q16 PUBLIC control PRIVATE ${LIBFIXMATH_LIBRARY})
 cr10_set_warnings(control_q16)
+
+# estimation: the offline estimators of the project's figures (beta of a path, Savitzky-Golay
+# differentiation, the motion window, percentiles). Eigen only, like control, but offline code:
+# it allocates and may throw std::bad_alloc, so firmware_core does not link it; the run summary
+# (firmware_app) and the analysis tools share it, so a program and the analysis of its log agree.
+add_library(estimation STATIC
+  estimation/src/beta.cpp
+  estimation/src/savitzky_golay.cpp
+  estimation/src/motion_window.cpp
+  estimation/src/percentile.cpp
+)
+target_include_directories(estimation PUBLIC estimation/include)
+target_link_libraries(estimation PUBLIC Eigen3::Eigen)
+cr10_set_warnings(estimation)

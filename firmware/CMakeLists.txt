@@ -21,7 +21,7 @@ add_library(firmware_app STATIC
 )
 target_include_directories(firmware_app PUBLIC app/include)
 target_link_libraries(firmware_app PUBLIC firmware_core firmware_config
-                      PRIVATE hal_host hal_linux analysis platform)
+                      PRIVATE hal_host hal_linux estimation platform)
 cr10_set_warnings(firmware_app)
 
 # Composition roots.

@@ -1,6 +1,5 @@
 # Analysis library and tools. Tools may use firmware_core, hal_host, platform, control; never a main.
 add_library(analysis STATIC
-  analysis/src/beta.cpp
   analysis/src/csv.cpp
   analysis/src/metrics.cpp
   analysis/src/motion_set.cpp
@@ -9,11 +8,10 @@ add_library(analysis STATIC
   analysis/src/reference_inputs.cpp
   analysis/src/report.cpp
   analysis/src/run_log.cpp
-  analysis/src/savitzky_golay.cpp
   analysis/src/tracing_session.cpp
 )
 target_include_directories(analysis PUBLIC analysis/include)
-target_link_libraries(analysis PUBLIC control Eigen3::Eigen)  # control: the shaping mode list
+target_link_libraries(analysis PUBLIC control estimation Eigen3::Eigen)  # control: the shaping mode list
 cr10_set_warnings(analysis)
 
 # cr10_tool(<name> SOURCES ... LIBS ...): a command-line tool landing in build/bin/<name>.

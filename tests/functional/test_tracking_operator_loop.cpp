@@ -34,7 +34,7 @@ struct LoopRun {
   double total_m = 0.0;     // target length
   double end_gap_m = 0.0;   // last TCP position to the target's end point
   double max_at_s = 0.0;
-  cr10::analysis::BetaResult persona_beta;  // stick input over the steady laps
+  cr10::estimation::BetaResult persona_beta;  // stick input over the steady laps
   bool fault = false;
   cr10::app::RunSummary summary;
 };
@@ -80,13 +80,13 @@ LoopRun run_loop(const std::string& spec, cr10::control::ShapingMode mode, std::
         vy.push_back(config.core.k_v_mps * r.log.joy_vy[i]);
       }
     }
-    cr10::analysis::BetaOptions bo;
-    bo.speed_threshold = cr10::analysis::kMotionThreshold_mps;
+    cr10::estimation::BetaOptions bo;
+    bo.speed_threshold = cr10::estimation::kMotionThreshold_mps;
     bo.sg_window = kStickSgWindow;
     if (const char* w = std::getenv("PROBE_SG"))
       bo.sg_window = std::atoi(w);
     if (t.size() > 32) {
-      r.persona_beta = cr10::analysis::estimate_beta_from_velocity(t, vx, vy, bo);
+      r.persona_beta = cr10::estimation::estimate_beta_from_velocity(t, vx, vy, bo);
     }
   }
   const cr10::hal::TargetPath& target = op.target();

@@ -76,11 +76,11 @@ cr10_fuzz(fuzz_session_csv
   INCLUDES ${CR10_SOURCE_DIR}/hal/host/include ${CR10_FUZZ_CODEC_INCLUDES})
 cr10_fuzz(fuzz_tracing_session
   SOURCES ${CR10_SOURCE_DIR}/tools/analysis/src/tracing_session.cpp
-          ${CR10_SOURCE_DIR}/tools/analysis/src/savitzky_golay.cpp
+          ${CR10_SOURCE_DIR}/control/estimation/src/savitzky_golay.cpp
           ${CR10_SOURCE_DIR}/tools/analysis/src/reference_inputs.cpp
           ${CR10_SOURCE_DIR}/hal/host/src/replay_joystick.cpp
   INCLUDES ${CR10_SOURCE_DIR}/tools/analysis/include ${CR10_SOURCE_DIR}/hal/host/include
-           ${CR10_FUZZ_CODEC_INCLUDES}
+           ${CR10_SOURCE_DIR}/control/estimation/include ${CR10_FUZZ_CODEC_INCLUDES}
   LIBS control Eigen3::Eigen)
 cr10_fuzz(fuzz_run_log
   SOURCES ${CR10_SOURCE_DIR}/tools/analysis/src/run_log.cpp

@@ -21,9 +21,6 @@
 #include "config/argument_checks.hpp"
 #include "config/teleop_config.hpp"
 
-static_assert(cr10::analysis::kMotionThreshold_mps == cr10::app::kMotionSpeedThreshold_mps);
-static_assert(cr10::analysis::kBetaTrim == cr10::app::kBetaTrimFraction);
-
 namespace {
 
 constexpr int kExitInterrupted = 130;  // 128 + SIGINT, as a shell reports an interrupted command

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "analysis/beta.hpp"
 #include "analysis/csv.hpp"
 #include "analysis/reference_inputs.hpp"
 #include "control/shaping.hpp"
+#include "estimation/beta.hpp"
 
 namespace {
 
@@ -79,7 +79,7 @@ std::string shape_session(const Session& s, const ctl::ShapingParams<double>& p)
 int run_demo(const ctl::ShapingParams<double>& base) {
   // The bundled reference stroke: 0.4 x 0.2 units constant-speed ellipse, 3 s per loop, 4 ms, 6 s.
   const an::VelocitySeries in = an::constant_speed_ellipse(0.4, 0.2, 3.0, 6.0, 0.004);
-  an::BetaOptions opt;
+  cr10::estimation::BetaOptions opt;
   opt.trim_fraction = 0.1;  // drop the start-up transient of the EMA and the filter edges
   std::printf("constant-speed ellipse 0.4 x 0.2 units, 3 s per loop, 4 ms samples, 6 s\n");
   std::printf("%-10s %8s %6s %10s %12s\n", "mode", "beta", "R2", "beta_nl", "mean_speed");
@@ -103,7 +103,8 @@ int run_demo(const ctl::ShapingParams<double>& base) {
       direct_mean = mean;
     }
     const an::PathSeries path = an::integrate_velocity(in.t_s, ox, oy);
-    const an::BetaResult r = an::estimate_beta(path.t_s, path.x, path.y, opt);
+    const cr10::estimation::BetaResult r =
+        cr10::estimation::estimate_beta(path.t_s, path.x, path.y, opt);
     if (!r.ok) {
       std::printf("%-10s beta failed: %s\n", ctl::to_string(m), r.reason);
       continue;

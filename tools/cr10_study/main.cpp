@@ -33,9 +33,6 @@
 #include "hal_host/target_path.hpp"
 #include "hal_host/tracking_joystick.hpp"
 
-static_assert(cr10::analysis::kMotionThreshold_mps == cr10::app::kMotionSpeedThreshold_mps);
-static_assert(cr10::analysis::kBetaTrim == cr10::app::kBetaTrimFraction);
-
 namespace {
 
 namespace fs = std::filesystem;
@@ -61,8 +58,8 @@ struct Job {
 };
 
 // The persona's own beta: the logged stick over the steady laps (start and end ramps out).
-cr10::analysis::BetaResult stick_beta(const cr10::analysis::RunLog& log,
-                                      const cr10::hal::TrackingJoystick& op, double k_v_mps) {
+cr10::estimation::BetaResult stick_beta(const cr10::analysis::RunLog& log,
+                                        const cr10::hal::TrackingJoystick& op, double k_v_mps) {
   const cr10::hal::TrackingParams& p = op.params();
   const double t0 = log.t_s.front() + p.start_delay_s + p.ramp_s + 0.5;
   const double t1 = log.t_s.front() + p.start_delay_s + p.ramp_s +
@@ -77,11 +74,11 @@ cr10::analysis::BetaResult stick_beta(const cr10::analysis::RunLog& log,
       vy.push_back(k_v_mps * log.joy_vy[i]);
     }
   }
-  cr10::analysis::BetaOptions bo;
-  bo.speed_threshold = cr10::analysis::kMotionThreshold_mps;
+  cr10::estimation::BetaOptions bo;
+  bo.speed_threshold = cr10::estimation::kMotionThreshold_mps;
   bo.sg_window = kStickSgWindow;
-  return t.size() > 32 ? cr10::analysis::estimate_beta_from_velocity(t, vx, vy, bo)
-                       : cr10::analysis::BetaResult{};
+  return t.size() > 32 ? cr10::estimation::estimate_beta_from_velocity(t, vx, vy, bo)
+                       : cr10::estimation::BetaResult{};
 }
 
 // Target error, in-order progress and the persona's beta of a tracking run; writes the target.
@@ -89,7 +86,7 @@ void tracking_metrics(Job& job, const cr10::analysis::RunLog& log,
                       const cr10::hal::TrackingJoystick& op, double k_v_mps) {
   const cr10::hal::TargetPath& target = op.target();
   job.run.stick_beta = stick_beta(log, op, k_v_mps);
-  const cr10::analysis::MotionWindow& w = job.run.metrics.motion;
+  const cr10::estimation::MotionWindow& w = job.run.metrics.motion;
   if (!target.valid() || !w.found) {
     return;
   }

@@ -4,26 +4,18 @@
 #include <cmath>
 #include <memory>
 
-#include "analysis/beta.hpp"
 #include "app/link_activator.hpp"
 #include "app/status_line.hpp"
 #include "control/kinematics.hpp"
+#include "estimation/beta.hpp"
+#include "estimation/motion_window.hpp"
+#include "estimation/percentile.hpp"
 #include "firmware/csv_logger.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
 
 namespace cr10::app {
 namespace {
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) {
-    return 0.0;
-  }
-  const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
-  const auto idx = std::min(k, v.size() - 1);
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(idx), v.end());
-  return v[idx];
-}
 
 //! The samples of one figure within a fixed memory: every sample until the capacity is reached,
 //! then every second one (the stored ones thinned in place), then every fourth, ...: a uniform
@@ -51,7 +43,7 @@ class DecimatingSamples {
     }
     v_.push_back(x);
   }
-  [[nodiscard]] double percentile(double q) const { return cr10::app::percentile(v_, q); }
+  [[nodiscard]] double percentile(double q) const { return estimation::nearest_rank(v_, q); }
   [[nodiscard]] double max() const { return n_ == 0 ? 0.0 : max_; }
 
  private:
@@ -174,10 +166,8 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     }
     const control::Vec3 p = control::tcp_pose(model, q).translation();
     const double t_s = static_cast<double>(r.t_ns) * 1e-9;
-    if (path.have_prev && t_s > path.prev_t_s) {
-      const double v =
-          std::hypot(p.x() - path.prev_x_m, p.y() - path.prev_y_m) / (t_s - path.prev_t_s);
-      if (v > kMotionSpeedThreshold_mps) {
+    if (path.have_prev) {
+      if (estimation::is_moving(path.prev_x_m, path.prev_y_m, p.x(), p.y(), t_s - path.prev_t_s)) {
         if (path.first_move_s < 0.0) {
           path.first_move_s = t_s;  // as the stored-path window: the later sample of the pair
         }
@@ -334,31 +324,18 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   }
   summary.path_samples_total = path.path_samples;
   summary.path_samples_used = path.t_s.size();
-  const std::size_t n = path.t_s.size();
-  std::size_t first = n;
-  std::size_t last = 0;
-  for (std::size_t i = 1; i < n; ++i) {
-    const double dt = path.t_s[i] - path.t_s[i - 1];
-    if (dt <= 0.0) {
-      continue;
-    }
-    const double v = std::hypot(path.x_m[i] - path.x_m[i - 1], path.y_m[i] - path.y_m[i - 1]) / dt;
-    if (v > kMotionSpeedThreshold_mps) {
-      first = std::min(first, i);
-      last = i;
-    }
-  }
-  if (first < n && last > first) {
-    const auto b = static_cast<std::ptrdiff_t>(first);
-    const auto e = static_cast<std::ptrdiff_t>(last + 1);
+  const estimation::MotionWindow w = estimation::find_motion_window(path.t_s, path.x_m, path.y_m);
+  if (w.found && w.last > w.first) {
+    const auto b = static_cast<std::ptrdiff_t>(w.first);
+    const auto e = static_cast<std::ptrdiff_t>(w.last + 1);
     const std::vector<double> t(path.t_s.begin() + b, path.t_s.begin() + e);
     const std::vector<double> x(path.x_m.begin() + b, path.x_m.begin() + e);
     const std::vector<double> y(path.y_m.begin() + b, path.y_m.begin() + e);
-    analysis::BetaOptions bo;
-    bo.speed_threshold = kMotionSpeedThreshold_mps;
-    bo.trim_fraction = kBetaTrimFraction;
+    estimation::BetaOptions bo;
+    bo.speed_threshold = estimation::kMotionThreshold_mps;
+    bo.trim_fraction = estimation::kBetaTrim;
     bo.nonlinear = false;
-    const analysis::BetaResult br = analysis::estimate_beta(t, x, y, bo);
+    const estimation::BetaResult br = estimation::estimate_beta(t, x, y, bo);
     summary.beta_ok = br.ok;
     summary.beta = br.beta;
     summary.beta_r2 = br.r2;
@@ -379,7 +356,7 @@ void print_summary(const RunSummary& s, std::FILE* out) {
                "latency          median %.3f ms, max %.3f ms (joystick sample -> command sent)\n",
                s.latency_median_ns * 1e-6, s.latency_max_ns * 1e-6);
   std::fprintf(out, "completion time  %.3f s (TCP speed > %.3f m/s)\n", s.completion_time_s,
-               kMotionSpeedThreshold_mps);
+               estimation::kMotionThreshold_mps);
   if (s.beta_ok) {
     std::fprintf(out, "beta             %.4f (R2 %.3f, N %zu) of the executed TCP path%s\n", s.beta,
                  s.beta_r2, s.beta_n,

@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "analysis/beta.hpp"
 #include "analysis/reference_inputs.hpp"
-#include "analysis/savitzky_golay.hpp"
+#include "estimation/beta.hpp"
+#include "estimation/savitzky_golay.hpp"
 
 namespace {
 
@@ -45,7 +45,7 @@ TEST_CASE("Savitzky-Golay reproduces a polynomial and its derivatives, edges inc
     const double t = i * h;
     y.push_back(1.0 - 2.0 * t + 3.0 * t * t - 0.5 * t * t * t);
   }
-  const an::SavitzkyGolay sg(17, 4);
+  const cr10::estimation::SavitzkyGolay sg(17, 4);
   const std::vector<double> s0 = sg.apply(y, h, 0);
   const std::vector<double> s1 = sg.apply(y, h, 1);
   const std::vector<double> s2 = sg.apply(y, h, 2);
@@ -55,8 +55,8 @@ TEST_CASE("Savitzky-Golay reproduces a polynomial and its derivatives, edges inc
     CHECK(s1[i] == Approx(-2.0 + 6.0 * t - 1.5 * t * t).margin(1e-6));
     CHECK(s2[i] == Approx(6.0 - 3.0 * t).margin(1e-4));
   }
-  CHECK_THROWS_AS(an::SavitzkyGolay(16, 4), std::invalid_argument);
-  CHECK_THROWS_AS(an::SavitzkyGolay(5, 5), std::invalid_argument);
+  CHECK_THROWS_AS(cr10::estimation::SavitzkyGolay(16, 4), std::invalid_argument);
+  CHECK_THROWS_AS(cr10::estimation::SavitzkyGolay(5, 5), std::invalid_argument);
 }
 
 TEST_CASE("Savitzky-Golay smoothing reduces white noise", "[analysis][sg]") {
@@ -66,7 +66,7 @@ TEST_CASE("Savitzky-Golay smoothing reduces white noise", "[analysis][sg]") {
   for (double& v : y) {
     v = noise(rng);
   }
-  const std::vector<double> s = an::SavitzkyGolay(31, 2).apply(y, 0.01, 0);
+  const std::vector<double> s = cr10::estimation::SavitzkyGolay(31, 2).apply(y, 0.01, 0);
   double var = 0.0;
   for (std::size_t i = 100; i < 1900; ++i) {
     var += s[i] * s[i];
@@ -85,20 +85,21 @@ TEST_CASE("linear resampling is exact on a linear signal and keeps the time span
     v.push_back(3.0 * ti - 1.0);
   }
   std::vector<double> tout;
-  const std::vector<double> r = an::resample_linear(t, v, 0.005, &tout);
+  const std::vector<double> r = cr10::estimation::resample_linear(t, v, 0.005, &tout);
   REQUIRE(r.size() == 13u);
   for (std::size_t i = 0; i < r.size(); ++i) {
     CHECK(r[i] == Approx(3.0 * tout[i] - 1.0).margin(1e-12));
   }
-  CHECK_FALSE(an::is_uniform(t));
-  CHECK(an::is_uniform(tout));
-  CHECK_THROWS_AS(an::resample_linear({0.0, 0.0}, {1.0, 2.0}, 0.1), std::invalid_argument);
+  CHECK_FALSE(cr10::estimation::is_uniform(t));
+  CHECK(cr10::estimation::is_uniform(tout));
+  CHECK_THROWS_AS(cr10::estimation::resample_linear({0.0, 0.0}, {1.0, 2.0}, 0.1),
+                  std::invalid_argument);
 }
 
 TEST_CASE("a harmonic ellipse gives beta -1/3 with R2 1 and K = w(ab)^(1/3)", "[analysis][beta]") {
   for (double omega : {2.0 * kPi * 0.67, 4.0}) {
     const Path p = harmonic_ellipse_path(0.1, 0.05, omega, 100.0, 3.0);
-    const an::BetaResult r = an::estimate_beta(p.t, p.x, p.y);
+    const cr10::estimation::BetaResult r = cr10::estimation::estimate_beta(p.t, p.x, p.y);
     REQUIRE(r.ok);
     INFO("omega " << omega << " beta " << r.beta << " r2 " << r.r2);
     CHECK(r.beta == Approx(-1.0 / 3.0).margin(0.005));
@@ -113,15 +114,16 @@ TEST_CASE("a constant-speed ellipse gives beta 0 and the estimator survives var(
           "[analysis][beta]") {
   const an::VelocitySeries v = an::constant_speed_ellipse(0.1, 0.05, 1.5, 4.5, 0.01);
   const an::PathSeries p = an::integrate_velocity(v.t_s, v.vx, v.vy);
-  an::BetaOptions o;
+  cr10::estimation::BetaOptions o;
   o.trim_fraction = 0.02;
-  const an::BetaResult r = an::estimate_beta(p.t_s, p.x, p.y, o);
+  const cr10::estimation::BetaResult r = cr10::estimation::estimate_beta(p.t_s, p.x, p.y, o);
   REQUIRE(r.ok);
   INFO("beta " << r.beta << " r2 " << r.r2);
   CHECK(std::abs(r.beta) < 0.01);
   CHECK(std::isfinite(r.r2));
   // From the velocity directly (exactly constant speed: R2 is 0/0 and reported as 0).
-  const an::BetaResult rv = an::estimate_beta_from_velocity(v.t_s, v.vx, v.vy, o);
+  const cr10::estimation::BetaResult rv =
+      cr10::estimation::estimate_beta_from_velocity(v.t_s, v.vx, v.vy, o);
   REQUIRE(rv.ok);
   CHECK(std::abs(rv.beta) < 0.01);
 }
@@ -140,11 +142,11 @@ TEST_CASE(
     p.x.push_back(std::sin(t));
     p.y.push_back(std::sin(2.0 * t));
   }
-  an::BetaOptions o;
-  const an::BetaResult all = an::estimate_beta(p.t, p.x, p.y, o);
+  cr10::estimation::BetaOptions o;
+  const cr10::estimation::BetaResult all = cr10::estimation::estimate_beta(p.t, p.x, p.y, o);
   REQUIRE(all.ok);
   o.drop_low_c_fraction = 0.10;
-  const an::BetaResult cut = an::estimate_beta(p.t, p.x, p.y, o);
+  const cr10::estimation::BetaResult cut = cr10::estimation::estimate_beta(p.t, p.x, p.y, o);
   REQUIRE(cut.ok);
   INFO("all " << all.beta << " (R2 " << all.r2 << "), drop 10 % " << cut.beta);
   CHECK(all.beta == Approx(-0.2173).margin(0.01));
@@ -162,7 +164,7 @@ TEST_CASE("beta is invariant to scale, rotation, translation, reversal and repla
     p.x.push_back(2.0 * std::sin(t));
     p.y.push_back(std::sin(2.0 * t));
   }
-  const double base = an::estimate_beta(p.t, p.x, p.y).beta;
+  const double base = cr10::estimation::estimate_beta(p.t, p.x, p.y).beta;
   CHECK(base == Approx(-0.1737).margin(0.01));
   Path q = p;
   const double c = std::cos(0.65);
@@ -172,11 +174,11 @@ TEST_CASE("beta is invariant to scale, rotation, translation, reversal and repla
     q.y[i] = 3.0 * (s * p.x[i] + c * p.y[i]) - 4.0;
     q.t[i] = p.t[i] * 0.5;  // replayed at 2x
   }
-  CHECK(an::estimate_beta(q.t, q.x, q.y).beta == Approx(base).margin(1e-6));
+  CHECK(cr10::estimation::estimate_beta(q.t, q.x, q.y).beta == Approx(base).margin(1e-6));
   Path r = p;
   std::reverse(r.x.begin(), r.x.end());
   std::reverse(r.y.begin(), r.y.end());
-  CHECK(an::estimate_beta(r.t, r.x, r.y).beta == Approx(base).margin(1e-6));
+  CHECK(cr10::estimation::estimate_beta(r.t, r.x, r.y).beta == Approx(base).margin(1e-6));
 }
 
 TEST_CASE("a cycloid gives beta -1 once its cusps are excluded", "[analysis][beta]") {
@@ -187,9 +189,9 @@ TEST_CASE("a cycloid gives beta -1 once its cusps are excluded", "[analysis][bet
     p.x.push_back(t - std::sin(t));
     p.y.push_back(1.0 - std::cos(t));
   }
-  an::BetaOptions o;
+  cr10::estimation::BetaOptions o;
   o.speed_threshold_fraction = 0.1;
-  const an::BetaResult r = an::estimate_beta(p.t, p.x, p.y, o);
+  const cr10::estimation::BetaResult r = cr10::estimation::estimate_beta(p.t, p.x, p.y, o);
   REQUIRE(r.ok);
   CHECK(r.beta == Approx(-1.0).margin(0.01));
 }
@@ -204,7 +206,7 @@ TEST_CASE("the nonlinear fit recovers a multiplicative power law", "[analysis][b
     c.push_back(std::exp(lc(rng)));
     v.push_back(0.8 * std::pow(c.back(), -0.4) * (1.0 + noise(rng)));
   }
-  const an::BetaResult r = an::fit_power_law(c, v);
+  const cr10::estimation::BetaResult r = cr10::estimation::fit_power_law(c, v);
   REQUIRE(r.ok);
   CHECK(r.beta == Approx(-0.4).margin(0.005));
   CHECK(r.beta_nonlinear == Approx(-0.4).margin(0.005));
@@ -214,14 +216,15 @@ TEST_CASE("the nonlinear fit recovers a multiplicative power law", "[analysis][b
 TEST_CASE("bad input gives ok = false with a reason", "[analysis][beta]") {
   const std::vector<double> t = {0.0, 0.1, 0.1, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1};
   const std::vector<double> x(t.size(), 1.0);
-  const an::BetaResult r = an::estimate_beta(t, x, x);
+  const cr10::estimation::BetaResult r = cr10::estimation::estimate_beta(t, x, x);
   CHECK_FALSE(r.ok);
   CHECK(std::string(r.reason).find("increasing") != std::string::npos);
-  const an::BetaResult few = an::estimate_beta({0.0, 0.1}, {0.0, 1.0}, {0.0, 1.0});
+  const cr10::estimation::BetaResult few =
+      cr10::estimation::estimate_beta({0.0, 0.1}, {0.0, 1.0}, {0.0, 1.0});
   CHECK_FALSE(few.ok);
-  an::BetaOptions bad;
+  cr10::estimation::BetaOptions bad;
   bad.sg_window = 4;
-  CHECK_FALSE(an::estimate_beta(t, x, x, bad).ok);
+  CHECK_FALSE(cr10::estimation::estimate_beta(t, x, x, bad).ok);
   // A straight line has no curvature at all.
   std::vector<double> tl;
   std::vector<double> xl;
@@ -229,7 +232,7 @@ TEST_CASE("bad input gives ok = false with a reason", "[analysis][beta]") {
     tl.push_back(i * 0.01);
     xl.push_back(i * 0.02);
   }
-  CHECK_FALSE(an::estimate_beta(tl, xl, xl).ok);
+  CHECK_FALSE(cr10::estimation::estimate_beta(tl, xl, xl).ok);
 }
 
 TEST_CASE("the human ellipse tracing gives a beta between -0.36 and -0.30", "[analysis][beta]") {
@@ -250,13 +253,13 @@ TEST_CASE("the human ellipse tracing gives a beta between -0.36 and -0.30", "[an
   REQUIRE(t.size() == 2443u);
   // Reference pipeline adapted to Savitzky-Golay: 200 Hz linear resampling, SG order 4 over
   // 35 samples (175 ms, Fraser's 17 at 100 Hz), v > 5 % of peak, 50 ms trimmed at each end.
-  an::BetaOptions o;
+  cr10::estimation::BetaOptions o;
   o.resample_dt_s = 0.005;
   o.sg_window = 35;
   o.sg_order = 4;
   o.speed_threshold_fraction = 0.05;
   o.trim_fraction = 0.05 / 29.0;
-  const an::BetaResult r = an::estimate_beta(t, x, y, o);
+  const cr10::estimation::BetaResult r = cr10::estimation::estimate_beta(t, x, y, o);
   REQUIRE(r.ok);
   WARN("human tracing-ellipse: beta " << r.beta << ", R2 " << r.r2 << ", nonlinear "
                                       << r.beta_nonlinear << ", n " << r.n);

@@ -90,12 +90,13 @@ TEST_CASE("completion time spans the samples above the motion threshold", "[metr
     x[k] = x[k - 1] + step;
     y[k] = y[k - 1] + step;
   }
-  const MotionWindow w = find_motion_window(t, x, y, kMotionThreshold_mps);
+  const cr10::estimation::MotionWindow w =
+      cr10::estimation::find_motion_window(t, x, y, cr10::estimation::kMotionThreshold_mps);
   REQUIRE(w.found);
   CHECK(w.start_s == Approx(1.0 + dt).margin(1e-9));
   CHECK(w.duration_s() == Approx(3.0 - dt).margin(1e-9));
 
-  const MotionWindow slow = find_motion_window(t, x, y, 0.06);
+  const cr10::estimation::MotionWindow slow = cr10::estimation::find_motion_window(t, x, y, 0.06);
   CHECK_FALSE(slow.found);
 }
 
@@ -119,7 +120,8 @@ TEST_CASE("path fidelity is zero for a perfect follower and the offset for a shi
     x[k] = x[k - 1] + k_v * jx[k - 1] * dt;
     y[k] = y[k - 1] + k_v * jy[k - 1] * dt;
   }
-  const MotionWindow w = find_motion_window(t, x, y, kMotionThreshold_mps);
+  const cr10::estimation::MotionWindow w =
+      cr10::estimation::find_motion_window(t, x, y, cr10::estimation::kMotionThreshold_mps);
   REQUIRE(w.found);
   const PathFidelity perfect = path_fidelity(t, x, y, jx, jy, k_v, w);
   REQUIRE(perfect.ok);
@@ -138,7 +140,8 @@ TEST_CASE("path fidelity is zero for a perfect follower and the offset for a shi
       x[k] = x[k - 1] + k_v * jx[k - 1] * dt;
       y[k] = k > 150 ? 0.005 : 0.005 * static_cast<double>(k > 100 ? k - 100 : 0) / 50.0;
     }
-    const MotionWindow ws = find_motion_window(t, x, y, kMotionThreshold_mps);
+    const cr10::estimation::MotionWindow ws =
+        cr10::estimation::find_motion_window(t, x, y, cr10::estimation::kMotionThreshold_mps);
     const PathFidelity f = path_fidelity(t, x, y, jx, jy, k_v, ws);
     REQUIRE(f.ok);
     CHECK(f.max_m == Approx(0.005).epsilon(1e-9));

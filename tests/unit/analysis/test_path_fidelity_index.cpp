@@ -218,7 +218,8 @@ TEST_CASE("path fidelity equals the brute force on laps, drift and non-finite in
   for (const double drift : {0.0, 1e-3, 0.05}) {
     for (const std::size_t n : {std::size_t{60}, std::size_t{900}, std::size_t{4000}}) {
       Run r = make_run(rng, n, drift);
-      const MotionWindow w = find_motion_window(r.t, r.x, r.y, kMotionThreshold_mps);
+      const cr10::estimation::MotionWindow w = cr10::estimation::find_motion_window(
+          r.t, r.x, r.y, cr10::estimation::kMotionThreshold_mps);
       REQUIRE(w.found);
       const PathFidelity fast = path_fidelity(r.t, r.x, r.y, r.jx, r.jy, k_v, w);
       const PathFidelity slow = path_fidelity_brute_force(r.t, r.x, r.y, r.jx, r.jy, k_v, w);
@@ -254,7 +255,8 @@ TEST_CASE("the cancel check stops the path fidelity, the command lag and the run
   std::mt19937_64 rng(11);
   const Run r = make_run(rng, 30000, 1e-3);
   const double k_v = 0.2;
-  const MotionWindow w = find_motion_window(r.t, r.x, r.y, kMotionThreshold_mps);
+  const cr10::estimation::MotionWindow w =
+      cr10::estimation::find_motion_window(r.t, r.x, r.y, cr10::estimation::kMotionThreshold_mps);
   REQUIRE(w.found);
   REQUIRE(w.last - w.first > 3 * kCancelCheckInterval);
 

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "analysis/beta.hpp"
 #include "analysis/reference_inputs.hpp"
 #include "control/shaping.hpp"
+#include "estimation/beta.hpp"
 
 namespace {
 
@@ -22,9 +22,9 @@ constexpr double kDt = 0.004;
 constexpr double kDuration = 6.0;
 
 struct Executed {
-  an::BetaResult beta;
-  an::BetaResult beta_all;  // no curvature cut
-  double mean_speed_ratio;  // mean |V_out| / mean |V_in|
+  cr10::estimation::BetaResult beta;
+  cr10::estimation::BetaResult beta_all;  // no curvature cut
+  double mean_speed_ratio;                // mean |V_out| / mean |V_in|
 };
 
 template <typename T>
@@ -43,12 +43,12 @@ Executed execute(const an::VelocitySeries& in, ctl::ShapingParams<T> p, double d
     sum_out += std::hypot(ox[k], oy[k]);
   }
   const an::PathSeries path = an::integrate_velocity(in.t_s, ox, oy);
-  an::BetaOptions o;
+  cr10::estimation::BetaOptions o;
   o.trim_fraction = 0.1;  // start-up of the EMA and the speed level, and the filter edges
   Executed e;
-  e.beta_all = an::estimate_beta(path.t_s, path.x, path.y, o);
+  e.beta_all = cr10::estimation::estimate_beta(path.t_s, path.x, path.y, o);
   o.drop_low_c_fraction = drop_low_c;
-  e.beta = an::estimate_beta(path.t_s, path.x, path.y, o);
+  e.beta = cr10::estimation::estimate_beta(path.t_s, path.x, path.y, o);
   e.mean_speed_ratio = sum_out / sum_in;
   return e;
 }

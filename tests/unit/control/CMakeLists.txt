@@ -6,3 +6,5 @@ cr10_test(test_dynamics SOURCES test_dynamics.cpp LIBS control alloc_counter)
 cr10_test(test_ik SOURCES test_ik.cpp LIBS control alloc_counter)
 cr10_test(test_limits SOURCES test_limits.cpp LIBS control)
 cr10_test(test_shaping_q16 SOURCES test_shaping_q16.cpp LIBS control_q16 control alloc_counter)
+# The offline estimators (a library of their own: the run summary and the analysis tools share it).
+cr10_test(test_estimation SOURCES test_estimation.cpp LIBS estimation)

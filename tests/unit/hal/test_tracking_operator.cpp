@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "analysis/beta.hpp"
+#include "estimation/beta.hpp"
 #include "hal_host/target_path.hpp"
 #include "hal_host/tracking_joystick.hpp"
 
@@ -86,7 +86,7 @@ double table_beta(const TrackingJoystick& j) {
     c.push_back(nodes[i].curvature_1pm);
     v.push_back(j.persona_speed(j.target().node_spacing_m() * static_cast<double>(i)));
   }
-  return cr10::analysis::fit_power_law(c, v, false).beta;
+  return cr10::estimation::fit_power_law(c, v, false).beta;
 }
 
 }  // namespace

@@ -5,7 +5,8 @@
 #include <limits>
 
 #include "analysis/polyline_distance.hpp"
-#include "analysis/savitzky_golay.hpp"
+#include "estimation/percentile.hpp"
+#include "estimation/savitzky_golay.hpp"
 
 namespace cr10::analysis {
 namespace {
@@ -30,24 +31,14 @@ std::vector<double> slice(const std::vector<double>& v, std::size_t first, std::
           v.begin() + static_cast<std::ptrdiff_t>(last + 1)};
 }
 
-double nearest_rank(std::vector<double> v, double q) {
-  if (v.empty()) {
-    return 0.0;
-  }
-  const double rank = std::ceil(q * static_cast<double>(v.size()));
-  const std::size_t k = rank < 1.0 ? 0 : static_cast<std::size_t>(rank) - 1;
-  const std::size_t idx = std::min(k, v.size() - 1);
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(idx), v.end());
-  return v[idx];
-}
-
 // The intended path of path_fidelity: the stick integrated at k_v from the measured TCP at the
 // stroke's onset (the last sample before the window with the stick at rest). False when the
 // inputs do not fit together (no window, unequal lengths, k_v not finite).
 bool intended_path(const std::vector<double>& t_s, const std::vector<double>& x_m,
                    const std::vector<double>& y_m, const std::vector<double>& joy_vx,
-                   const std::vector<double>& joy_vy, double k_v_mps, const MotionWindow& window,
-                   std::size_t& onset, std::vector<double>& ix, std::vector<double>& iy) {
+                   const std::vector<double>& joy_vy, double k_v_mps,
+                   const estimation::MotionWindow& window, std::size_t& onset,
+                   std::vector<double>& ix, std::vector<double>& iy) {
   const std::size_t n = t_s.size();
   if (!window.found || window.last >= n || x_m.size() != n || y_m.size() != n ||
       joy_vx.size() != n || joy_vy.size() != n || !std::isfinite(k_v_mps)) {
@@ -75,31 +66,6 @@ bool intended_path(const std::vector<double>& t_s, const std::vector<double>& x_
 
 }  // namespace
 
-MotionWindow find_motion_window(const std::vector<double>& t_s, const std::vector<double>& x,
-                                const std::vector<double>& y, double threshold_mps) {
-  MotionWindow w;
-  const std::size_t n = std::min({t_s.size(), x.size(), y.size()});
-  for (std::size_t i = 1; i < n; ++i) {
-    const double dt = t_s[i] - t_s[i - 1];
-    if (!(dt > 0.0)) {
-      continue;
-    }
-    const double v = std::hypot(x[i] - x[i - 1], y[i] - y[i - 1]) / dt;
-    if (v > threshold_mps) {
-      if (!w.found) {
-        w.first = i;
-        w.found = true;
-      }
-      w.last = i;
-    }
-  }
-  if (w.found) {
-    w.start_s = t_s[w.first];
-    w.end_s = t_s[w.last];
-  }
-  return w;
-}
-
 TorqueRateMetrics torque_rate_metrics(const std::vector<double>& t_s,
                                       const std::array<std::vector<double>, kLogJoints>& tau_nm,
                                       std::size_t first, std::size_t last, int sg_window) {
@@ -118,10 +84,11 @@ TorqueRateMetrics torque_rate_metrics(const std::vector<double>& t_s,
   for (std::size_t j = 0; j < kLogJoints; ++j) {
     if (sg_window > 2 && n >= 3) {
       const std::vector<double> ts = slice(t_s, first, last);
-      const double dt = median_spacing(ts);
+      const double dt = estimation::median_spacing(ts);
       const int w = sg_window % 2 == 1 ? sg_window : sg_window + 1;
-      rate[j] = dt > 0.0 ? SavitzkyGolay(w, 2).apply(slice(tau_nm[j], first, last), dt, 1)
-                         : std::vector<double>(n, 0.0);
+      rate[j] = dt > 0.0
+                    ? estimation::SavitzkyGolay(w, 2).apply(slice(tau_nm[j], first, last), dt, 1)
+                    : std::vector<double>(n, 0.0);
     } else {
       rate[j] = rate_central(t_s, tau_nm[j], first, last);
     }
@@ -153,7 +120,7 @@ TorqueRateMetrics torque_rate_metrics(const std::vector<double>& t_s,
 PathFidelity path_fidelity(const std::vector<double>& t_s, const std::vector<double>& x_m,
                            const std::vector<double>& y_m, const std::vector<double>& joy_vx,
                            const std::vector<double>& joy_vy, double k_v_mps,
-                           const MotionWindow& window, const CancelCheck& cancel) {
+                           const estimation::MotionWindow& window, const CancelCheck& cancel) {
   PathFidelity f;
   std::vector<double> ix;
   std::vector<double> iy;
@@ -194,7 +161,7 @@ PathFidelity path_fidelity_brute_force(const std::vector<double>& t_s,
                                        const std::vector<double>& y_m,
                                        const std::vector<double>& joy_vx,
                                        const std::vector<double>& joy_vy, double k_v_mps,
-                                       const MotionWindow& window) {
+                                       const estimation::MotionWindow& window) {
   PathFidelity f;
   std::vector<double> ix;
   std::vector<double> iy;
@@ -234,8 +201,8 @@ LatencyStats latency_stats(const std::vector<double>& latency_ns) {
   if (v.empty()) {
     return s;
   }
-  s.median_ns = nearest_rank(v, 0.5);
-  s.p99_ns = nearest_rank(v, 0.99);
+  s.median_ns = estimation::nearest_rank(v, 0.5);
+  s.p99_ns = estimation::nearest_rank(v, 0.99);
   s.max_ns = *std::max_element(v.begin(), v.end());
   return s;
 }
@@ -262,7 +229,8 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
       m.active_ticks > 0 ? static_cast<double>(limited) / static_cast<double>(m.active_ticks) : 0.0;
   m.latency = latency_stats(log.latency_ns);
 
-  m.motion = find_motion_window(log.t_s, log.tcp_x_m, log.tcp_y_m, options.speed_threshold_mps);
+  m.motion = estimation::find_motion_window(log.t_s, log.tcp_x_m, log.tcp_y_m,
+                                            options.speed_threshold_mps);
   if (!m.motion.found || m.motion.last <= m.motion.first) {
     m.motion.found = false;
     return m;
@@ -279,12 +247,12 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
     return m;
   }
 
-  BetaOptions bo;
+  estimation::BetaOptions bo;
   bo.speed_threshold = options.speed_threshold_mps;
   bo.trim_fraction = options.beta_trim_fraction;
   bo.nonlinear = true;
   const std::vector<double> t = slice(log.t_s, a, b);
-  m.beta = estimate_beta(t, slice(log.tcp_x_m, a, b), slice(log.tcp_y_m, a, b), bo);
+  m.beta = estimation::estimate_beta(t, slice(log.tcp_x_m, a, b), slice(log.tcp_y_m, a, b), bo);
   if (stop()) {
     return m;
   }
@@ -294,7 +262,7 @@ RunMetrics compute_run_metrics(const RunLog& log, const MetricsOptions& options)
     vx[i - a] = options.k_v_mps * log.joy_vx[i];
     vy[i - a] = options.k_v_mps * log.joy_vy[i];
   }
-  m.beta_input = estimate_beta_from_velocity(t, vx, vy, bo);
+  m.beta_input = estimation::estimate_beta_from_velocity(t, vx, vy, bo);
   if (stop()) {
     return m;
   }

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "analysis/savitzky_golay.hpp"
+#include "estimation/savitzky_golay.hpp"
 
 namespace cr10::analysis {
 namespace {
@@ -53,11 +53,11 @@ OperatorEffort operator_effort(const std::vector<double>& t_s, const std::vector
     return e;
   }
   const std::vector<double> t = slice(t_s, first, last);
-  if (!is_uniform(t, 0.01)) {
+  if (!estimation::is_uniform(t, 0.01)) {
     return e;
   }
-  const double dt = median_spacing(t);
-  const SavitzkyGolay sg(odd_window(std::max(3, options.sg_window)), 2);
+  const double dt = estimation::median_spacing(t);
+  const estimation::SavitzkyGolay sg(odd_window(std::max(3, options.sg_window)), 2);
   const std::vector<double> ux = sg.apply(slice(joy_vx, first, last), dt, 0);
   const std::vector<double> uy = sg.apply(slice(joy_vy, first, last), dt, 0);
   const std::vector<double> rx = sg.apply(slice(joy_vx, first, last), dt, 1);
@@ -98,15 +98,15 @@ CommandLag command_lag(const std::vector<double>& t_s, const std::vector<double>
     return c;
   }
   const std::vector<double> t = slice(t_s, first, last);
-  if (t.size() < 3 || !is_uniform(t, 0.01)) {
+  if (t.size() < 3 || !estimation::is_uniform(t, 0.01)) {
     return c;
   }
-  const double dt = median_spacing(t);
+  const double dt = estimation::median_spacing(t);
   const auto max_k = static_cast<std::size_t>(std::floor(max_lag_s / dt));
   if (t.size() < 2 * max_k + 3) {
     return c;
   }
-  const SavitzkyGolay sg(odd_window(std::max(3, sg_window)), 2);
+  const estimation::SavitzkyGolay sg(odd_window(std::max(3, sg_window)), 2);
   const std::vector<double> wx = sg.apply(slice(tcp_x_m, first, last), dt, 1);
   const std::vector<double> wy = sg.apply(slice(tcp_y_m, first, last), dt, 1);
   const std::vector<double> ux = slice(vx_mps, first, last);

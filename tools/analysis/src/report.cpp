@@ -45,7 +45,7 @@ const ModeStats* find(const PatternStats& p, const char* mode) {
   return it == p.modes.end() ? nullptr : &it->second;
 }
 
-double beta_value(const BetaResult& b) {
+double beta_value(const estimation::BetaResult& b) {
   return b.ok ? b.beta : kNaN;
 }
 
@@ -200,7 +200,7 @@ std::string summary_line(const NamedRun& run) {
   char buf[512];
   if (!m.motion.found) {
     std::snprintf(buf, sizeof buf, "%s: mode %s, no motion above %.3f m/s", run.name.c_str(),
-                  run.mode.c_str(), kMotionThreshold_mps);
+                  run.mode.c_str(), estimation::kMotionThreshold_mps);
     return buf;
   }
   std::snprintf(buf, sizeof buf,

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "analysis/savitzky_golay.hpp"
+#include "estimation/savitzky_golay.hpp"
 
 namespace cr10::analysis {
 
@@ -70,11 +70,11 @@ VelocitySeries tracing_to_session(const PathSeries& tracing, const TracingSessio
     throw std::invalid_argument("tracing_to_session: the tracing spans more than max_span_s");
   }
   std::vector<double> t;
-  const std::vector<double> x = resample_linear(tracing.t_s, tracing.x, o.dt_s, &t);
-  const std::vector<double> y = resample_linear(tracing.t_s, tracing.y, o.dt_s);
+  const std::vector<double> x = estimation::resample_linear(tracing.t_s, tracing.x, o.dt_s, &t);
+  const std::vector<double> y = estimation::resample_linear(tracing.t_s, tracing.y, o.dt_s);
   int window = static_cast<int>(std::lround(o.sg_window_s / o.dt_s));
   window = std::max(window | 1, 7);
-  const SavitzkyGolay sg(window, 4);
+  const estimation::SavitzkyGolay sg(window, 4);
   std::vector<double> vx = sg.apply(x, o.dt_s, 1);
   std::vector<double> vy = sg.apply(y, o.dt_s, 1);
   double peak = 0.0;

@@ -94,10 +94,7 @@ inline constexpr std::size_t kSummaryPathSamples = std::size_t{1} << 18;
 //! subsample of the run (512 KiB each).
 inline constexpr std::size_t kSummaryStatSamples = std::size_t{1} << 16;
 
-//! The motion speed threshold used for completion time [m/s] (docs/evaluation.md).
-inline constexpr double kMotionSpeedThreshold_mps = 0.01;
-//! Fraction of the motion samples left out of the beta fit at each end: the operator's speed
-//! ramps at the start and the end are not part of the stroke (docs/evaluation.md).
-inline constexpr double kBetaTrimFraction = 0.05;
+// The motion window (its speed threshold, the beta trim) is estimation's
+// (estimation/motion_window.hpp): the summary and cr10-analyze share it.
 
 }  // namespace cr10::app

@@ -7,35 +7,13 @@
 #include <cstdint>
 #include <vector>
 
-#include "analysis/beta.hpp"
 #include "analysis/cancel.hpp"
 #include "analysis/operator_metrics.hpp"
 #include "analysis/run_log.hpp"
+#include "estimation/beta.hpp"
+#include "estimation/motion_window.hpp"
 
 namespace cr10::analysis {
-
-//! TCP speed above which the arm counts as moving [m/s] (same value as the controller's
-//! app::kMotionSpeedThreshold_mps; the tools check that they agree).
-inline constexpr double kMotionThreshold_mps = 0.01;
-//! Fraction of the motion samples left out of the beta fit at each end (= app::kBetaTrimFraction).
-inline constexpr double kBetaTrim = 0.05;
-
-//! The span of a run in which the arm moves: first to last sample whose speed, from the
-//! backward difference to the previous sample, exceeds the threshold.
-struct MotionWindow {
-  bool found = false;     //!< false: the arm never moved faster than the threshold
-  std::size_t first = 0;  //!< index of the first moving sample
-  std::size_t last = 0;   //!< index of the last moving sample
-  double start_s = 0.0;   //!< t[first] [s]
-  double end_s = 0.0;     //!< t[last] [s]
-  [[nodiscard]] double duration_s() const noexcept { return end_s - start_s; }  //!< [s]
-};
-
-//! Motion window of the path (t_s [s] increasing, x, y [m]) for threshold_mps [m/s]. Samples with
-//! a non-positive time step are skipped.
-[[nodiscard]] MotionWindow find_motion_window(const std::vector<double>& t_s,
-                                              const std::vector<double>& x,
-                                              const std::vector<double>& y, double threshold_mps);
 
 //! Torque-rate sums over a window of samples.
 struct TorqueRateMetrics {
@@ -79,16 +57,14 @@ struct PathFidelity {
 [[nodiscard]] PathFidelity path_fidelity(
     const std::vector<double>& t_s, const std::vector<double>& x_m, const std::vector<double>& y_m,
     const std::vector<double>& joy_vx, const std::vector<double>& joy_vy, double k_v_mps,
-    const MotionWindow& window, const CancelCheck& cancel = {});
+    const estimation::MotionWindow& window, const CancelCheck& cancel = {});
 
 //! The same by testing every executed sample against every intended segment, O(n²): the
 //! definition that path_fidelity is tested against (10^5 samples take minutes).
-[[nodiscard]] PathFidelity path_fidelity_brute_force(const std::vector<double>& t_s,
-                                                     const std::vector<double>& x_m,
-                                                     const std::vector<double>& y_m,
-                                                     const std::vector<double>& joy_vx,
-                                                     const std::vector<double>& joy_vy,
-                                                     double k_v_mps, const MotionWindow& window);
+[[nodiscard]] PathFidelity path_fidelity_brute_force(
+    const std::vector<double>& t_s, const std::vector<double>& x_m, const std::vector<double>& y_m,
+    const std::vector<double>& joy_vx, const std::vector<double>& joy_vy, double k_v_mps,
+    const estimation::MotionWindow& window);
 
 //! Median, 99th percentile (nearest rank) and max of the non-negative values.
 struct LatencyStats {
@@ -101,9 +77,9 @@ struct LatencyStats {
 
 //! Options of compute_run_metrics.
 struct MetricsOptions {
-  double k_v_mps = 0.2;                               //!< stick unit -> m/s, for the intended path
-  double speed_threshold_mps = kMotionThreshold_mps;  //!< motion window threshold [m/s]
-  double beta_trim_fraction = kBetaTrim;              //!< trimmed at each end of the beta fit
+  double k_v_mps = 0.2;  //!< stick unit -> m/s, for the intended path
+  double speed_threshold_mps = estimation::kMotionThreshold_mps;  //!< motion window threshold [m/s]
+  double beta_trim_fraction = estimation::kBetaTrim;  //!< trimmed at each end of the beta fit
   int torque_sg_window = 0;                           //!< 0: central differences (see above)
   //! Asked between the metrics and inside the long ones (path fidelity, command lag): true
   //! stops compute_run_metrics early with RunMetrics::cancelled set. Empty: never.
@@ -112,12 +88,12 @@ struct MetricsOptions {
 
 //! Every metric of one run.
 struct RunMetrics {
-  MotionWindow motion;
-  double completion_time_s = 0.0;  //!< motion.duration_s() [s]
-  double path_length_m = 0.0;      //!< executed path length in the window [m]
-  double mean_speed_mps = 0.0;     //!< path_length / completion time [m/s]
-  BetaResult beta;                 //!< executed TCP path (OLS + nonlinear sensitivity)
-  BetaResult beta_input;           //!< the intended path over the same window
+  estimation::MotionWindow motion;
+  double completion_time_s = 0.0;     //!< motion.duration_s() [s]
+  double path_length_m = 0.0;         //!< executed path length in the window [m]
+  double mean_speed_mps = 0.0;        //!< path_length / completion time [m/s]
+  estimation::BetaResult beta;        //!< executed TCP path (OLS + nonlinear sensitivity)
+  estimation::BetaResult beta_input;  //!< the intended path over the same window
   TorqueRateMetrics torque;
   PathFidelity fidelity;
   double limit_active_fraction = 0.0;  //!< ACTIVE ticks with any limit flag / ACTIVE ticks

@@ -26,7 +26,7 @@ struct NamedRun {
   std::string persona;
   TargetError target;
   double target_progress = -1.0;
-  BetaResult stick_beta;
+  estimation::BetaResult stick_beta;
 };
 
 //! Column names of the per-run table, in order (also the CSV header and the JSON keys).

@@ -21,7 +21,7 @@
 #include <limits>
 #include <vector>
 
-namespace cr10::analysis {
+namespace cr10::estimation {
 
 //! Options of the beta pipeline; defaults suit 100-250 Hz data of smooth strokes.
 struct BetaOptions {
@@ -77,4 +77,4 @@ struct BetaResult {
 //! Central differences of y with step dt_s [s] (one-sided at the ends); same length as y.
 [[nodiscard]] std::vector<double> central_difference(const std::vector<double>& y, double dt_s);
 
-}  // namespace cr10::analysis
+}  // namespace cr10::estimation

@@ -1,12 +1,12 @@
-#include "analysis/beta.hpp"
+#include "estimation/beta.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "analysis/savitzky_golay.hpp"
+#include "estimation/savitzky_golay.hpp"
 
-namespace cr10::analysis {
+namespace cr10::estimation {
 
 namespace {
 
@@ -316,4 +316,4 @@ BetaResult estimate_beta_from_velocity(const std::vector<double>& t_s,
                                options);
 }
 
-}  // namespace cr10::analysis
+}  // namespace cr10::estimation

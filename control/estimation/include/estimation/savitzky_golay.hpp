@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <vector>
 
-namespace cr10::analysis {
+namespace cr10::estimation {
 
 //! Local polynomial least-squares filter: each output sample is the value (derivative 0) or the
 //! first or second derivative, at that sample, of the polynomial of degree `order` fitted to the
@@ -47,4 +47,4 @@ class SavitzkyGolay {
 //! True if every spacing of t_s is within rel_tol of the median spacing (and t_s increases).
 [[nodiscard]] bool is_uniform(const std::vector<double>& t_s, double rel_tol = 1e-6);
 
-}  // namespace cr10::analysis
+}  // namespace cr10::estimation

@@ -1,11 +1,11 @@
-#include "analysis/savitzky_golay.hpp"
+#include "estimation/savitzky_golay.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-namespace cr10::analysis {
+namespace cr10::estimation {
 
 namespace {
 
@@ -150,4 +150,4 @@ bool is_uniform(const std::vector<double>& t_s, double rel_tol) {
   return true;
 }
 
-}  // namespace cr10::analysis
+}  // namespace cr10::estimation
