@@ -2,6 +2,7 @@
 add_library(hal_linux STATIC
   src/evdev_joystick.cpp
   src/input_devices.cpp
+  src/link_runtime.cpp
   src/dobot_tcp_link.cpp
   src/socketcan_transport.cpp
   src/canopen_link.cpp

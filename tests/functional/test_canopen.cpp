@@ -27,9 +27,9 @@ using cr10::firmware::ControlCore;
 using cr10::firmware::CoreState;
 using cr10::firmware::RecordRing;
 using cr10::firmware::TickRecord;
-using cr10::hal::CanLinkFault;
 using cr10::hal::CanopenLink;
 using cr10::hal::Cia402DriveSim;
+using cr10::hal::LinkFault;
 namespace co = cr10::hal::canopen;
 
 constexpr std::int64_t kPeriodNs = 8'000'000;
@@ -205,7 +205,7 @@ TEST_CASE("the core streams CSP targets to six simulated CiA 402 drives and the 
   CHECK(st.syncs >= 450);
   CHECK(st.feedbacks + 2 >= st.syncs - 10);
   CHECK(st.error_frames == 0);
-  CHECK(rig.link->fault() == CanLinkFault::kNone);
+  CHECK(rig.link->fault() == LinkFault::kNone);
 }
 
 TEST_CASE("the arm moves along the commanded path: measured joints equal the drives' positions",
@@ -242,8 +242,12 @@ TEST_CASE("a drive that stops answering: PDO timeout, controlled stop, FAULT", "
   const int stop_ticks = rig.stop_and_check(400);
   CHECK(stop_ticks < 400);
   rig.ticks(20);
-  CHECK(rig.link->fault() == CanLinkFault::kPdoTimeout);
+  CHECK(rig.link->fault() == LinkFault::kLinkLost);
   CHECK(rig.link->fault_node() == rig.bus.joints[2].node_id);
+  const std::string text = rig.link->last_error();
+  INFO(text);
+  CHECK(text.find("TPDO timeout") != std::string::npos);
+  CHECK(text.find("joint 3)") != std::string::npos);
   // The healthy drives executed the controlled stop: they sit on the commanded stop pose.
   CHECK(rig.tracking_error(2) < 0.01);
   CHECK(rig.core->state() == CoreState::kFault);
@@ -260,8 +264,8 @@ TEST_CASE("a drive fault (EMCY, statusword Fault): controlled stop, FAULT, reset
   // The drive's own fault is the robot's, told apart from a lost bus.
   CHECK((rig.core->faults() & cr10::firmware::kFaultRobot) != 0U);
   CHECK((rig.core->faults() & cr10::firmware::kFaultLink) == 0U);
-  CHECK((rig.link->fault() == CanLinkFault::kEmergency ||
-         rig.link->fault() == CanLinkFault::kDriveFault));
+  CHECK(rig.link->fault() == LinkFault::kDriveFault);
+  CHECK(cr10::hal::robot_side(rig.link->fault()));
   CHECK(rig.link->fault_node() == rig.bus.joints[1].node_id);
   CHECK(rig.drives->state(1) == co::State402::kFault);
   CHECK(rig.stop_and_check(400) < 400);
@@ -274,7 +278,8 @@ TEST_CASE("a drive fault (EMCY, statusword Fault): controlled stop, FAULT, reset
   REQUIRE(ok);
   CHECK(rig.drives->fault_resets() == 1U);
   CHECK(rig.drives->state(1) == co::State402::kOperationEnabled);
-  CHECK(rig.link->fault() == CanLinkFault::kNone);
+  CHECK(rig.link->fault() == LinkFault::kNone);
+  CHECK(rig.link->last_error().empty());
   cr10::hal::RobotFeedback fb;
   CHECK(rig.link->read(rig.now_ns, fb) == cr10::hal::DeviceStatus::kOk);
   CHECK(fb.fault_flags == 0U);
@@ -289,10 +294,11 @@ TEST_CASE("a bus-off error frame: link disconnected, controlled stop, FAULT", "[
   rig.tick();
   CHECK(rig.core->state() == CoreState::kFault);
   CHECK((rig.core->faults() & cr10::firmware::kFaultLink) != 0U);
-  CHECK(rig.link->fault() == CanLinkFault::kBusOff);
+  CHECK(rig.link->fault() == LinkFault::kLinkLost);
+  CHECK(rig.link->last_error().find("bus off") != std::string::npos);
   cr10::hal::RobotFeedback fb;
   CHECK(rig.link->read(rig.now_ns, fb) == cr10::hal::DeviceStatus::kDisconnected);
-  CHECK((fb.fault_flags & cr10::hal::kFeedbackFaultLink) != 0U);
+  CHECK(fb.link_fault == LinkFault::kLinkLost);
   CHECK(rig.link->stats().error_frames == 1U);
   CHECK(rig.stop_and_check(400) < 400);
 }

@@ -144,6 +144,13 @@ class TapLink final : public hal::RobotLink {
     return st;
   }
   void deactivate() noexcept override { sim_.deactivate(); }
+  void shutdown() noexcept override { sim_.shutdown(); }
+  [[nodiscard]] hal::LinkFault fault() const noexcept override {
+    return cut ? hal::LinkFault::kLinkLost : sim_.fault();
+  }
+  [[nodiscard]] std::string last_error() const override {
+    return cut ? std::string("link down") : sim_.last_error();
+  }
   [[nodiscard]] const char* name() const noexcept override { return "tap"; }
 
  private:

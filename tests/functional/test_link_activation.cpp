@@ -107,7 +107,7 @@ class SlowActivationLink final : public cr10::hal::RobotLink {
     out.sequence = ++seq_;
     out.mode = cr10::hal::RobotMode::kEnable;
     if (lost_.load()) {
-      out.fault_flags = cr10::hal::kFeedbackFaultLink;
+      out.link_fault = cr10::hal::LinkFault::kLinkLost;
       return DeviceStatus::kDisconnected;
     }
     return DeviceStatus::kOk;
@@ -133,6 +133,11 @@ class SlowActivationLink final : public cr10::hal::RobotLink {
     return DeviceStatus::kOk;
   }
   void deactivate() noexcept override { active_.store(false); }
+  void shutdown() noexcept override {}
+  cr10::hal::LinkFault fault() const noexcept override {
+    return lost_.load() ? cr10::hal::LinkFault::kLinkLost : cr10::hal::LinkFault::kNone;
+  }
+  std::string last_error() const override { return lost_.load() ? "connection dropped" : ""; }
   const char* name() const noexcept override { return "slow-activation"; }
 
   std::atomic<int> activations_{0};
@@ -215,6 +220,9 @@ class FailingLink final : public cr10::hal::RobotLink {
     return DeviceStatus::kDisconnected;
   }
   void deactivate() noexcept override {}
+  void shutdown() noexcept override {}
+  cr10::hal::LinkFault fault() const noexcept override { return cr10::hal::LinkFault::kLinkLost; }
+  std::string last_error() const override { return "controller refused EnableRobot()"; }
   const char* name() const noexcept override { return "failing"; }
   std::atomic<int> calls{0};
 };

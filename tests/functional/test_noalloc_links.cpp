@@ -165,6 +165,9 @@ class TamperLink final : public hal::RobotLink {
     return inner_.write(cmd, sent);
   }
   void deactivate() noexcept override { inner_.deactivate(); }
+  void shutdown() noexcept override { inner_.shutdown(); }
+  [[nodiscard]] hal::LinkFault fault() const noexcept override { return inner_.fault(); }
+  [[nodiscard]] std::string last_error() const override { return inner_.last_error(); }
   [[nodiscard]] const char* name() const noexcept override { return inner_.name(); }
 
  private:
@@ -894,7 +897,8 @@ TEST_CASE(
   ControlCore core(config.model, config.core, joy, link, *ring, nullptr);
   TcpPeerFaults peer(sim);
   // 1.5 s of motion between faults; a fault must show within 2 s; a frozen peer stays frozen
-  // >= 0.3 s (past the link's 0.1 s feedback_stale_s: it drops and reconnects).
+  // >= 0.3 s (the core's feedback watchdog faults first; the unanswered ServoJ then make the
+  // link drop the command channel and reconnect).
   Scenario sc(core, joy, link, tcp, peer, 1500, 2000, 300);
   auto activate = [&](std::string& e) {
     return counted_apart(sc.mutable_stats(), [&] { return tcp.activate(e); });

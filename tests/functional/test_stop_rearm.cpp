@@ -61,6 +61,9 @@ class ManualLink final : public hal::RobotLink {
     return hal::DeviceStatus::kOk;
   }
   void deactivate() noexcept override {}
+  void shutdown() noexcept override {}
+  hal::LinkFault fault() const noexcept override { return hal::LinkFault::kNone; }
+  std::string last_error() const override { return {}; }
   const char* name() const noexcept override { return "manual"; }
 };
 

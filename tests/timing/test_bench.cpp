@@ -102,6 +102,9 @@ class EchoLink final : public cr10::hal::RobotLink {
     sent_time_ns = cmd.tick_time_ns;
     return cr10::hal::DeviceStatus::kOk;
   }
+  void shutdown() noexcept override {}
+  cr10::hal::LinkFault fault() const noexcept override { return cr10::hal::LinkFault::kNone; }
+  std::string last_error() const override { return {}; }
   const char* name() const noexcept override { return "echo"; }
 
  private:

@@ -128,7 +128,8 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   PathCollector path;
   const control::Cr10Model& model = config.model;
   std::FILE* notices = options.notices;
-  logger.set_observer([&path, &model, notices, tele, &status](const firmware::TickRecord& r) {
+  logger.set_observer([&path, &model, notices, tele, &status,
+                       &link](const firmware::TickRecord& r) {
     if (tele != nullptr) {
       tele->offer(r);
     }
@@ -140,8 +141,15 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
         const std::uint32_t bit = 1U << b;
         if ((new_faults & bit) != 0U) {
           status.interrupt();
-          std::fprintf(notices, "cr10-teleop: %.3f s: FAULT %s: %s\n", t, firmware::fault_name(bit),
-                       firmware::fault_text(bit));
+          // The link's own words for a link or robot fault (RobotLink::last_error(): this is the
+          // logger's side, never the tick's).
+          std::string why;
+          if ((bit & (firmware::kFaultLink | firmware::kFaultRobot)) != 0U) {
+            why = link.last_error();
+          }
+          std::fprintf(notices, "cr10-teleop: %.3f s: FAULT %s: %s%s%s%s\n", t,
+                       firmware::fault_name(bit), firmware::fault_text(bit),
+                       why.empty() ? "" : " (link: ", why.c_str(), why.empty() ? "" : ")");
         }
       }
       const bool refused = (r.events & firmware::kEventRearmRefused) != 0U;
@@ -295,6 +303,9 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   }
   status.finish();  // the summary starts on a line of its own
   link.deactivate();
+  if (const hal::LinkFault f = link.fault(); f != hal::LinkFault::kNone) {
+    summary.link_fault = std::string(hal::to_string(f)) + ": " + link.last_error();
+  }
   summary.log_rows = logger.rows_written();
   summary.log_error = logger.error();
 
@@ -375,6 +386,9 @@ void print_summary(const RunSummary& s, std::FILE* out) {
                    firmware::fault_text(bit),
                    (s.faults & bit) != 0U ? " (latched at the end)" : "");
     }
+  }
+  if (!s.link_fault.empty()) {
+    std::fprintf(out, "link fault       %s (latched at the end)\n", s.link_fault.c_str());
   }
   if (!s.stop_reason.empty()) {
     std::fprintf(out, "stopped by       %s, at rest %.3f s later\n", s.stop_reason.c_str(),

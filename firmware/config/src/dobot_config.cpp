@@ -56,7 +56,6 @@ hal::DobotLinkConfig load_dobot_link_config(const YAML::Node& link_section,
     cfg.command_timeout_s =
         d.get_double_or("command_timeout_s", {0.01, 60.0}, cfg.command_timeout_s);
     cfg.enable_timeout_s = d.get_double_or("enable_timeout_s", {0.01, 120.0}, cfg.enable_timeout_s);
-    cfg.feedback_stale_s = d.get_double_or("feedback_stale_s", {0.016, 5.0}, cfg.feedback_stale_s);
     cfg.reconnect_backoff_min_s =
         d.get_double_or("reconnect_backoff_min_s", {0.001, 60.0}, cfg.reconnect_backoff_min_s);
     cfg.reconnect_backoff_max_s =

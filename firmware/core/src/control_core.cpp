@@ -55,9 +55,11 @@ void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
   return static_cast<control::q16_t>(std::lround(v * 65536.0));
 }
 
-[[nodiscard]] bool robot_flags(std::uint32_t fault_flags) noexcept {
-  return (fault_flags & (hal::kFeedbackFaultAlarm | hal::kFeedbackFaultDrive |
-                         hal::kFeedbackFaultRejected)) != 0U;
+//! True when the robot itself is at fault: its frame reports an alarm or a drive fault, or the
+//! link latched a robot-side cause (alarm, not enabled, rejected command, drive fault).
+[[nodiscard]] bool robot_fault(const hal::RobotFeedback& fb) noexcept {
+  return (fb.fault_flags & (hal::kFeedbackFaultAlarm | hal::kFeedbackFaultDrive)) != 0U ||
+         hal::robot_side(fb.link_fault);
 }
 
 struct FaultInfo {
@@ -304,6 +306,8 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
             finite_in(q_meas[i], model_.limits.q_min_rad[i] - config_.feedback_range_margin_rad,
                       model_.limits.q_max_rad[i] + config_.feedback_range_margin_rad);
       }
+      // The one feedback watchdog: a link returns its newest frame with the frame's receive time
+      // and never judges its age (hal/include/hal/robot_link.hpp).
       if (now_ns - feedback_.receive_time_ns >
           static_cast<std::int64_t>(config_.feedback_timeout_s * 1e9)) {
         cause |= kFaultFeedbackStale;
@@ -311,7 +315,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
         cause |= kFaultFeedbackInvalid;
       } else if (!in_range) {
         cause |= kFaultFeedbackRange;
-      } else if (robot_flags(feedback_.fault_flags)) {
+      } else if (robot_fault(feedback_)) {
         cause |= kFaultRobot;
       } else {
         fb_ok = true;
@@ -334,7 +338,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     case hal::DeviceStatus::kFault:
       // The robot's own fault (alarm, drive fault, rejected command) is told apart from a link
       // that failed: the feedback of a faulted link says which.
-      cause |= robot_flags(feedback_.fault_flags) ? kFaultRobot : kFaultLink;
+      cause |= robot_fault(feedback_) ? kFaultRobot : kFaultLink;
       break;
   }
   if (!fb_ok) {
@@ -415,11 +419,13 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           state_ = CoreState::kIdle;
           reseed_from(q_meas);
           events |= kEventHoldReseeded;
-        } else if ((cause & (kFaultLink | kFaultRobot)) != 0U ||
+        } else if ((cause & (kFaultLink | kFaultRobot | kFaultFeedbackStale)) != 0U ||
                    fb_status == hal::DeviceStatus::kNotReady) {
-          // A lost link, an alarm or a robot that left the enabled state: only an activation
-          // (reconnect, ClearError(), EnableRobot()) can clear it. The operator's release and
-          // press is the deliberate request; the link refuses while the cause persists.
+          // A lost link, feedback that stopped (the links do not judge its age: an activation
+          // reconnects one whose connection went silent), an alarm or a robot that left the
+          // enabled state: only an activation (reconnect, ClearError(), EnableRobot()) can clear
+          // it. The operator's release and press is the deliberate request; the link refuses
+          // while the cause persists.
           link_activation_requested_ = true;
         }
       }
@@ -598,9 +604,8 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     } else {
       sent_ns = -1;
       if (ws != hal::DeviceStatus::kNotReady || state_ == CoreState::kActive) {
-        enter_fault(ws == hal::DeviceStatus::kFault && robot_flags(feedback_.fault_flags)
-                        ? kFaultRobot
-                        : kFaultLink);
+        enter_fault(ws == hal::DeviceStatus::kFault && robot_fault(feedback_) ? kFaultRobot
+                                                                              : kFaultLink);
       }
     }
   }

@@ -66,9 +66,6 @@ bool validate(const DobotLinkConfig& cfg, std::string& error) {
   if (!in(cfg.enable_timeout_s, 1e-3, 120.0)) {
     return bad("enable_timeout_s", "not in (0, 120] s");
   }
-  if (!in(cfg.feedback_stale_s, 0.016, 5.0)) {
-    return bad("feedback_stale_s", std::to_string(cfg.feedback_stale_s) + " s not in [0.016, 5]");
-  }
   if (!in(cfg.reconnect_backoff_min_s, 1e-3, 60.0) ||
       !in(cfg.reconnect_backoff_max_s, cfg.reconnect_backoff_min_s, 600.0)) {
     return bad("reconnect_backoff_min_s", "need 0 < min <= max <= 600 s");

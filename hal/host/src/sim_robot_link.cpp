@@ -43,6 +43,29 @@ void SimRobotLink::deactivate() noexcept {
   plant_.set_target(plant_.q_rad());
 }
 
+LinkFault SimRobotLink::fault() const noexcept {
+  if (have_time_ && last_ns_ >= disconnect_ns_) {
+    return LinkFault::kLinkLost;
+  }
+  if (alarm_active_) {
+    return LinkFault::kRobotAlarm;
+  }
+  return rejected_flag_ ? LinkFault::kCommandRejected : LinkFault::kNone;
+}
+
+std::string SimRobotLink::last_error() const {
+  switch (fault()) {
+    case LinkFault::kLinkLost:
+      return "simulated robot disconnected";
+    case LinkFault::kRobotAlarm:
+      return "simulated robot in alarm";
+    case LinkFault::kCommandRejected:
+      return "simulated robot rejected a non-finite or out-of-range joint target";
+    default:
+      return {};
+  }
+}
+
 void SimRobotLink::clear_injections() noexcept {
   disconnect_ns_ = kNever;
   stale_ns_ = kNever;
@@ -80,12 +103,13 @@ DeviceStatus SimRobotLink::read(std::int64_t now_ns, RobotFeedback& out) noexcep
   RobotFeedback fb = plant_.measured(now_ns);
   fb.sequence = ++sequence_;
   DeviceStatus status = DeviceStatus::kOk;
-  if (rejected_flag_) {
-    fb.fault_flags |= kFeedbackFaultRejected;
-  }
   if (alarm_active_) {
     fb.mode = RobotMode::kError;
     fb.fault_flags |= kFeedbackFaultAlarm;
+    fb.link_fault = LinkFault::kRobotAlarm;
+    status = DeviceStatus::kFault;
+  } else if (rejected_flag_) {
+    fb.link_fault = LinkFault::kCommandRejected;
     status = DeviceStatus::kFault;
   } else if (!enabled_) {
     fb.mode = RobotMode::kDisabled;

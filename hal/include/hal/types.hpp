@@ -7,6 +7,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "hal/status.hpp"
+
 namespace cr10::hal {
 
 inline constexpr std::size_t kJointCount = 6;
@@ -45,32 +47,34 @@ enum class RobotMode : std::int32_t {
   kJog = 11,
 };
 
-//! Fault bits of RobotFeedback::fault_flags.
+//! What the robot itself reports in one feedback frame, as bits of RobotFeedback::fault_flags.
+//! Per frame, not latched. Why the link latched a fault is RobotFeedback::link_fault
+//! (hal::LinkFault), never a bit here.
 enum FeedbackFaultBit : std::uint32_t {
-  kFeedbackFaultAlarm = 1U << 0,        //!< the controller reports an alarm / error state
-  kFeedbackFaultNotEnabled = 1U << 1,   //!< the robot is not enabled
-  kFeedbackFaultLink = 1U << 2,         //!< the link is down or the stream is corrupt
-  kFeedbackFaultRejected = 1U << 3,     //!< a command was rejected by the controller
-  kFeedbackFaultDrive = 1U << 4,        //!< a joint drive reports a fault (CANopen)
+  kFeedbackFaultAlarm = 1U << 0,       //!< the controller reports an alarm / error state
+  kFeedbackFaultNotEnabled = 1U << 1,  //!< the robot is not enabled
+  kFeedbackFaultDrive = 1U << 4,       //!< a joint drive's status shows a fault (CANopen)
 };
 
 //! Latest measured robot state.
 struct RobotFeedback {
-  JointArray q_rad{};                   //!< measured joint positions
-  JointArray qd_radps{};                //!< measured joint velocities
-  JointArray tau_nm{};                  //!< measured (or simulated) joint torques
-  std::int64_t receive_time_ns = 0;     //!< monotonic time the frame was received
-  std::uint64_t sequence = 0;           //!< increments per received frame; 0 = none yet
+  JointArray q_rad{};                //!< measured joint positions
+  JointArray qd_radps{};             //!< measured joint velocities
+  JointArray tau_nm{};               //!< measured (or simulated) joint torques
+  std::int64_t receive_time_ns = 0;  //!< monotonic time the frame was received; its age is
+                                     //!< judged by the core alone (feedback_timeout_s)
+  std::uint64_t sequence = 0;        //!< increments per received frame; 0 = none yet
   RobotMode mode = RobotMode::kUnknown;
-  std::uint32_t fault_flags = 0;        //!< FeedbackFaultBit mask
+  std::uint32_t fault_flags = 0;            //!< FeedbackFaultBit mask (this frame)
+  LinkFault link_fault = LinkFault::kNone;  //!< the link's latched cause at this read
 };
 
 //! One joint servo target, always the current tick's validated command.
 struct ServoCommand {
-  JointArray q_rad{};                   //!< joint position target
-  std::int64_t tick_time_ns = 0;        //!< monotonic time of the tick that produced it
-  std::int64_t input_time_ns = 0;       //!< receive time of the joystick sample it came from
-  std::uint64_t sequence = 0;           //!< increments per command
+  JointArray q_rad{};              //!< joint position target
+  std::int64_t tick_time_ns = 0;   //!< monotonic time of the tick that produced it
+  std::int64_t input_time_ns = 0;  //!< receive time of the joystick sample it came from
+  std::uint64_t sequence = 0;      //!< increments per command
 };
 
 }  // namespace cr10::hal

@@ -9,14 +9,13 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
-#include <mutex>
 #include <thread>
 #include <vector>
 
 #include "hal_codec/canopen.hpp"
+#include "hal_linux/link_runtime.hpp"
 #include "hal_linux/socketcan_transport.hpp"
 #include "platform/clock.hpp"
-#include "platform/seqlock.hpp"
 
 namespace cr10::hal {
 namespace {
@@ -27,9 +26,61 @@ std::int64_t to_ns(double s) noexcept {
   return static_cast<std::int64_t>(std::llround(s * 1e9));
 }
 
-bool link_down(CanLinkFault f) noexcept {
-  return f == CanLinkFault::kHeartbeatLost || f == CanLinkFault::kPdoTimeout ||
-         f == CanLinkFault::kBusOff || f == CanLinkFault::kTransport;
+// What the engine saw when it latched a fault: the protocol's own words for last_error(), kept
+// with the node in the fault's detail (node | event << 8). The cause itself is a hal::LinkFault.
+enum class BusEvent : std::uint8_t {
+  kHeartbeatLost,  // a node's heartbeat is older than heartbeat_timeout_s
+  kPdoTimeout,     // a node's TPDO is older than pdo_timeout_s
+  kBusOff,         // an error frame reported bus off
+  kTransport,      // the transport failed (interface down, peer closed)
+  kDriveFault,     // a drive's statusword shows Fault / Fault Reaction Active
+  kEmergency,      // a node sent an EMCY with a non-zero error code
+  kDriveDisabled,  // a drive left Operation Enabled without a fault
+  kNmtState,       // a node left NMT Operational (heartbeat state) or rebooted
+  kBadCommand,     // a joint target that is non-finite or beyond the counts range
+};
+
+LinkFault cause_of(BusEvent e) noexcept {
+  switch (e) {
+    case BusEvent::kHeartbeatLost:
+    case BusEvent::kPdoTimeout:
+    case BusEvent::kBusOff:
+    case BusEvent::kTransport:
+      return LinkFault::kLinkLost;
+    case BusEvent::kDriveFault:
+    case BusEvent::kEmergency:
+      return LinkFault::kDriveFault;
+    case BusEvent::kDriveDisabled:
+    case BusEvent::kNmtState:
+      return LinkFault::kNotEnabled;
+    case BusEvent::kBadCommand:
+      return LinkFault::kBadCommand;
+  }
+  return LinkFault::kLinkLost;
+}
+
+const char* event_text(BusEvent e) noexcept {
+  switch (e) {
+    case BusEvent::kHeartbeatLost:
+      return "heartbeat lost (older than heartbeat_timeout_s)";
+    case BusEvent::kPdoTimeout:
+      return "TPDO timeout (older than pdo_timeout_s)";
+    case BusEvent::kBusOff:
+      return "CAN bus off";
+    case BusEvent::kTransport:
+      return "CAN transport failed";
+    case BusEvent::kDriveFault:
+      return "statusword shows Fault";
+    case BusEvent::kEmergency:
+      return "EMCY with a non-zero error code";
+    case BusEvent::kDriveDisabled:
+      return "drive left Operation Enabled";
+    case BusEvent::kNmtState:
+      return "node left NMT Operational";
+    case BusEvent::kBadCommand:
+      return "joint target non-finite or beyond the position counts range";
+  }
+  return "?";
 }
 
 //! What read() sees.
@@ -74,35 +125,12 @@ struct NodeState {
 
 }  // namespace
 
-const char* to_string(CanLinkFault f) noexcept {
-  switch (f) {
-    case CanLinkFault::kNone:
-      return "none";
-    case CanLinkFault::kHeartbeatLost:
-      return "heartbeat-lost";
-    case CanLinkFault::kPdoTimeout:
-      return "pdo-timeout";
-    case CanLinkFault::kDriveFault:
-      return "drive-fault";
-    case CanLinkFault::kDriveDisabled:
-      return "drive-disabled";
-    case CanLinkFault::kNmtState:
-      return "nmt-state";
-    case CanLinkFault::kEmergency:
-      return "emergency";
-    case CanLinkFault::kBusOff:
-      return "bus-off";
-    case CanLinkFault::kTransport:
-      return "transport";
-    case CanLinkFault::kBadCommand:
-      return "bad-command";
-  }
-  return "?";
-}
-
 struct CanopenLink::Impl {
   Impl(co::CanopenConfig c, std::unique_ptr<CanTransport> t, Mode m)
-      : cfg(std::move(c)), transport(std::move(t)), mode(m) {
+      : cfg(std::move(c)),
+        transport(std::move(t)),
+        mode(m),
+        rt([this](LinkFault f, std::uint32_t detail) { return describe_fault(f, detail); }) {
     label = "can:" + cfg.interface;
   }
 
@@ -111,7 +139,8 @@ struct CanopenLink::Impl {
   Mode mode;
   std::string label;
   Pump pump;
-  bool started = false;
+  // The shared skeleton: fault latch, diagnostics, armed flag, I/O thread (threaded mode).
+  LinkRuntime rt;
 
   // ---- Engine state: owned by the I/O thread (threaded) or the caller (lockstep). ----
   std::array<NodeState, kJointCount> nodes{};
@@ -129,16 +158,11 @@ struct CanopenLink::Impl {
   RobotFeedback fb_work{};
 
   // ---- Shared. ----
-  platform::Seqlock<Snapshot> snapshot;
-  platform::Seqlock<ServoCommand> command_slot;
-  std::atomic<bool> armed{false};
+  Mailbox<Snapshot> feedback;      // engine -> read() (tick)
+  Mailbox<ServoCommand> commands;  // write() (tick) -> I/O thread (threaded mode)
   // True from arming until deactivate() or the next activate(), also after a fault: commands are
   // still forwarded so the healthy drives execute the controlled stop.
   std::atomic<bool> streaming{false};
-  std::atomic<std::uint8_t> fault{0};
-  std::atomic<std::uint8_t> fault_node{0};
-  std::atomic<bool> running{false};
-  std::thread io;
   // Threaded activation / deactivation handshake (main thread <-> I/O thread).
   std::atomic<std::uint32_t> activate_request{0};
   std::atomic<std::uint32_t> activate_done{0};
@@ -147,42 +171,40 @@ struct CanopenLink::Impl {
   std::atomic<std::uint32_t> deactivate_done{0};
   std::uint32_t activate_seen = 0;    // I/O thread
   std::uint32_t deactivate_seen = 0;  // I/O thread
-  Snapshot last_snapshot{};           // tick thread
 
   struct {
     std::atomic<std::uint64_t> syncs{0}, rpdos{0}, tpdos{0}, feedbacks{0}, heartbeats{0}, emcys{0},
-        error_frames{0}, sdo_requests{0}, tx_full{0}, stale{0}, link_faults{0}, activations{0};
+        error_frames{0}, sdo_requests{0}, tx_full{0}, stale{0}, activations{0};
   } st;
-
-  mutable std::mutex diag_mu;
-  std::string diag;
 
   [[nodiscard]] std::int64_t sync_period_ns() const noexcept {
     return to_ns(co::sync_period_s(cfg));
-  }
-
-  void set_diag(const std::string& text) {
-    const std::lock_guard<std::mutex> lock(diag_mu);
-    diag = text;
   }
 
   static void bump(std::atomic<std::uint64_t>& c) noexcept {
     c.fetch_add(1, std::memory_order_relaxed);
   }
 
-  // Latches a fault; the first cause wins until activate() clears it. No allocation.
-  void latch(CanLinkFault f, std::uint8_t node) noexcept {
-    armed.store(false, std::memory_order_release);
-    std::uint8_t none = 0;
-    if (fault.compare_exchange_strong(none, static_cast<std::uint8_t>(f))) {
-      fault_node.store(node, std::memory_order_release);
-      bump(st.link_faults);
-    }
+  // Latches a fault; the first cause wins until a successful activation clears it. Wait-free,
+  // no allocation: the engine runs on the tick's thread in lockstep mode.
+  void latch(BusEvent e, std::uint8_t node) noexcept {
+    (void)rt.latch_now(cause_of(e), node | (static_cast<std::uint32_t>(e) << 8));
   }
 
-  [[nodiscard]] CanLinkFault current_fault() const noexcept {
-    return static_cast<CanLinkFault>(fault.load(std::memory_order_acquire));
+  // last_error()'s text of a latched cause (never on the tick).
+  [[nodiscard]] std::string describe_fault(LinkFault f, std::uint32_t detail) const {
+    const auto node = static_cast<std::uint8_t>(detail & 0xFFU);
+    std::string text =
+        std::string(describe(f)) + ": " + event_text(static_cast<BusEvent>((detail >> 8) & 0xFFU));
+    for (std::size_t j = 0; j < kJointCount && node != 0; ++j) {
+      if (cfg.joints[j].node_id == node) {
+        text += " (node " + std::to_string(node) + ", joint " + std::to_string(j + 1) + ")";
+      }
+    }
+    return text;
   }
+
+  [[nodiscard]] LinkFault current_fault() const noexcept { return rt.fault(); }
 
   // Ends the bring-up with a message (fixed buffer, no allocation).
   __attribute__((format(printf, 2, 3))) void fail(const char* fmt, ...) noexcept {
@@ -198,7 +220,7 @@ struct CanopenLink::Impl {
     if (s == CanIoStatus::kWouldBlock) {
       bump(st.tx_full);
     } else if (s == CanIoStatus::kError) {
-      latch(CanLinkFault::kTransport, 0);
+      latch(BusEvent::kTransport, 0);
       if (phase != Phase::kArmed && phase != Phase::kIdle) {
         fail("CAN transport '%s' failed while sending", transport->name());
       }
@@ -285,9 +307,8 @@ struct CanopenLink::Impl {
   void begin_activation(std::int64_t now) noexcept {
     phase = Phase::kIdle;
     receive_all(now);  // drop stale boot-ups and replies so only fresh answers count
-    fault.store(0, std::memory_order_release);
-    fault_node.store(0, std::memory_order_release);
-    armed.store(false, std::memory_order_release);
+    // A latched fault stays until the bring-up succeeds (cleared when the drives are armed).
+    rt.disarm();
     streaming.store(false, std::memory_order_release);
     fail_text[0] = '\0';
     for (std::size_t j = 0; j < kJointCount; ++j) {
@@ -429,7 +450,8 @@ struct CanopenLink::Impl {
         phase = Phase::kArmed;
         have_target = true;
         last_cmd_seq = 0;
-        armed.store(true, std::memory_order_release);
+        rt.clear_fault();  // the activation succeeded (never on the tick: activate() or I/O)
+        rt.arm();
         streaming.store(true, std::memory_order_release);
         bump(st.activations);
       } else if (now - phase_start_ns > to_ns(cfg.enable_timeout_s)) {
@@ -454,7 +476,7 @@ struct CanopenLink::Impl {
           n.tx.controlword =
               co::kCwSwitchOn;  // Disable Operation: Operation Enabled -> Switched On
         }
-        armed.store(false, std::memory_order_release);
+        rt.disarm();
         streaming.store(false, std::memory_order_release);
         phase = Phase::kIdle;
         disable_pending = false;
@@ -472,7 +494,7 @@ struct CanopenLink::Impl {
             }
             last_cmd_seq = cmd->sequence;
           } else {
-            latch(CanLinkFault::kBadCommand, 0);
+            latch(BusEvent::kBadCommand, 0);
             fresh = false;
           }
         }
@@ -492,16 +514,16 @@ struct CanopenLink::Impl {
 
   // Watchdogs while streaming; the first cause wins. No allocation.
   void monitor(std::int64_t now) noexcept {
-    if (phase != Phase::kArmed || current_fault() != CanLinkFault::kNone) {
+    if (phase != Phase::kArmed || current_fault() != LinkFault::kNone) {
       return;
     }
     for (NodeState& n : nodes) {
       if (now - n.last_tpdo_ns > to_ns(cfg.pdo_timeout_s)) {
-        latch(CanLinkFault::kPdoTimeout, n.id);
+        latch(BusEvent::kPdoTimeout, n.id);
         return;
       }
       if (now - n.last_hb_ns > to_ns(cfg.heartbeat_timeout_s)) {
-        latch(CanLinkFault::kHeartbeatLost, n.id);
+        latch(BusEvent::kHeartbeatLost, n.id);
         return;
       }
     }
@@ -517,7 +539,7 @@ struct CanopenLink::Impl {
     }
     fb.receive_time_ns = now;
     fb.sequence = ++feedback_seq;
-    const bool is_armed = armed.load(std::memory_order_acquire);
+    const bool is_armed = rt.armed();
     fb.mode = is_armed ? RobotMode::kEnable : RobotMode::kDisabled;
     fb.fault_flags = 0;
     for (const NodeState& n : nodes) {
@@ -530,7 +552,7 @@ struct CanopenLink::Impl {
     Snapshot snap;
     snap.fb = fb;
     snap.armed = is_armed;
-    snapshot.store(snap);
+    feedback.publish(snap);
     published_sync = sync_count;
     bump(st.feedbacks);
   }
@@ -555,12 +577,12 @@ struct CanopenLink::Impl {
     n.prev_position = n.rx.position_actual;
     n.prev_sync = sync_count;
     n.have_prev = true;
-    if (phase == Phase::kArmed && current_fault() == CanLinkFault::kNone) {
+    if (phase == Phase::kArmed && current_fault() == LinkFault::kNone) {
       const co::State402 s = co::decode_statusword(n.rx.statusword);
       if (s == co::State402::kFault || s == co::State402::kFaultReactionActive) {
-        latch(CanLinkFault::kDriveFault, n.id);
+        latch(BusEvent::kDriveFault, n.id);
       } else if (s != co::State402::kOperationEnabled) {
-        latch(CanLinkFault::kDriveDisabled, n.id);
+        latch(BusEvent::kDriveDisabled, n.id);
       }
     }
     bool complete = published_sync != sync_count;
@@ -609,7 +631,7 @@ struct CanopenLink::Impl {
     if (co::is_error_frame(f)) {
       bump(st.error_frames);
       if (co::is_bus_off(f)) {
-        latch(CanLinkFault::kBusOff, 0);
+        latch(BusEvent::kBusOff, 0);
         if (phase != Phase::kArmed && phase != Phase::kIdle && phase != Phase::kFailed) {
           fail("CAN bus off (error frame 0x%08X) during bring-up", f.id);
         }
@@ -631,7 +653,7 @@ struct CanopenLink::Impl {
         n->booted = true;
       }
       if (phase == Phase::kArmed && state != co::NmtState::kOperational) {
-        latch(CanLinkFault::kNmtState, id);
+        latch(BusEvent::kNmtState, id);
       }
       return;
     }
@@ -641,7 +663,7 @@ struct CanopenLink::Impl {
       if (n != nullptr) {
         bump(st.emcys);
         if (e.error_code != 0 && phase == Phase::kArmed) {
-          latch(CanLinkFault::kEmergency, id);
+          latch(BusEvent::kEmergency, id);
         }
       }
       return;
@@ -670,7 +692,7 @@ struct CanopenLink::Impl {
         return;
       }
       if (s == CanIoStatus::kError) {
-        latch(CanLinkFault::kTransport, 0);
+        latch(BusEvent::kTransport, 0);
         if (phase != Phase::kArmed && phase != Phase::kIdle && phase != Phase::kFailed) {
           fail("CAN transport '%s' failed while receiving", transport->name());
         }
@@ -685,7 +707,7 @@ struct CanopenLink::Impl {
     const std::int64_t period = sync_period_ns();
     std::int64_t next = platform::monotonic_ns() + period;
     std::uint32_t reported = 0;
-    while (running.load(std::memory_order_acquire)) {
+    while (rt.running()) {
       std::int64_t now = platform::monotonic_ns();
       const std::int64_t wait_ns = std::max<std::int64_t>(0, std::min(next - now, period));
       pollfd p{transport->poll_fd(), POLLIN, 0};
@@ -707,7 +729,8 @@ struct CanopenLink::Impl {
       monitor(now);
       if (now >= next) {
         ServoCommand cmd{};
-        const bool have = command_slot.version() > 0 && command_slot.try_load(cmd);
+        const bool have = commands.published() > 0;
+        (void)commands.read(cmd);  // the newest (or the previous: then re-sent as stale)
         const bool was_disabling = disable_pending;
         cycle(now, have ? &cmd : nullptr);
         if (was_disabling && !disable_pending) {
@@ -758,21 +781,22 @@ const char* CanopenLink::name() const noexcept {
   return impl_->label.c_str();
 }
 
-CanLinkFault CanopenLink::fault() const noexcept {
-  return impl_->current_fault();
+LinkFault CanopenLink::fault() const noexcept {
+  return impl_->rt.fault();
 }
 
 std::uint8_t CanopenLink::fault_node() const noexcept {
-  return impl_->fault_node.load(std::memory_order_acquire);
+  return impl_->rt.fault() == LinkFault::kNone
+             ? 0
+             : static_cast<std::uint8_t>(impl_->rt.fault_detail() & 0xFFU);
 }
 
 bool CanopenLink::armed() const noexcept {
-  return impl_->armed.load(std::memory_order_acquire);
+  return impl_->rt.armed();
 }
 
 std::string CanopenLink::last_error() const {
-  const std::lock_guard<std::mutex> lock(impl_->diag_mu);
-  return impl_->diag;
+  return impl_->rt.last_error();
 }
 
 CanopenLinkStats CanopenLink::stats() const noexcept {
@@ -788,15 +812,14 @@ CanopenLinkStats CanopenLink::stats() const noexcept {
   r.sdo_requests = s.sdo_requests.load(std::memory_order_relaxed);
   r.tx_full = s.tx_full.load(std::memory_order_relaxed);
   r.stale_commands = s.stale.load(std::memory_order_relaxed);
-  r.link_faults = s.link_faults.load(std::memory_order_relaxed);
+  r.link_faults = impl_->rt.faults_latched();
   r.activations = s.activations.load(std::memory_order_relaxed);
   return r;
 }
 
 bool CanopenLink::init(std::string& error) {
   Impl& m = *impl_;
-  if (m.started) {
-    error = "init() called twice";
+  if (!m.rt.check_first_init(error)) {
     return false;
   }
   if (!co::validate(m.cfg, error)) {
@@ -818,35 +841,34 @@ bool CanopenLink::init(std::string& error) {
     auto t = std::make_unique<SocketCanTransport>();
     const CanOpenError e = t->open(m.cfg.interface, filters, error);
     if (e != CanOpenError::kNone) {
-      m.set_diag(error);
+      m.rt.latch(LinkFault::kConnectFailed, error);
       return false;
     }
     m.transport = std::move(t);
   }
-  if (m.mode == Mode::kThreaded) {
-    m.running.store(true, std::memory_order_release);
-    m.io = std::thread([&m] { m.run(); });
-  } else if (!m.pump) {
+  if (m.mode == Mode::kLockstep && !m.pump) {
     error = "lockstep CanopenLink needs a pump (set_pump) before init()";
     return false;
   }
-  m.started = true;
+  m.rt.clear_fault();  // an earlier init()'s kConnectFailed
+  m.rt.set_transport_up(true);
+  if (m.mode == Mode::kThreaded) {
+    m.rt.start_io([&m] { m.run(); });
+  }
+  m.rt.set_started(true);
   return true;
 }
 
 void CanopenLink::shutdown() noexcept {
   Impl& m = *impl_;
-  m.armed.store(false, std::memory_order_release);
-  m.running.store(false, std::memory_order_release);
-  if (m.io.joinable()) {
-    m.io.join();
-  }
-  m.started = false;
+  m.rt.stop_io();
+  m.streaming.store(false, std::memory_order_release);
+  m.rt.set_started(false);
 }
 
 bool CanopenLink::activate(std::string& error) {
   Impl& m = *impl_;
-  if (!m.started) {
+  if (!m.rt.started()) {
     error = "activate() before a successful init()";
     return false;
   }
@@ -874,17 +896,17 @@ bool CanopenLink::activate(std::string& error) {
     if (m.activate_done.load(std::memory_order_acquire) != req) {
       error = "CANopen bring-up did not finish within " + std::to_string(m.activation_budget_s()) +
               " s";
-      m.set_diag(error);
+      m.rt.set_diag(error);
       return false;
     }
     ok = m.activate_ok.load(std::memory_order_acquire);
   }
   if (!ok) {
     error = std::string("CANopen bring-up on ") + m.label + ": " + m.fail_text.data();
-    m.set_diag(error);
+    m.rt.set_diag(error);
     return false;
   }
-  m.set_diag("");
+  m.rt.set_diag({});
   return true;
 }
 
@@ -894,8 +916,8 @@ bool CanopenLink::activation_blocks() const noexcept {
 
 void CanopenLink::deactivate() noexcept {
   Impl& m = *impl_;
-  if (!m.started || !m.streaming.load(std::memory_order_acquire)) {
-    m.armed.store(false, std::memory_order_release);
+  if (!m.rt.started() || !m.streaming.load(std::memory_order_acquire)) {
+    m.rt.disarm();
     return;
   }
   if (m.mode == Mode::kLockstep) {
@@ -911,54 +933,36 @@ void CanopenLink::deactivate() noexcept {
          platform::monotonic_ns() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  m.armed.store(false, std::memory_order_release);
+  m.rt.disarm();
   m.streaming.store(false, std::memory_order_release);
 }
 
 DeviceStatus CanopenLink::read(std::int64_t now_ns, RobotFeedback& out) noexcept {
   Impl& m = *impl_;
-  if (m.mode == Mode::kLockstep && m.started) {
+  if (m.mode == Mode::kLockstep && m.rt.started()) {
     m.receive_all(now_ns);
     m.monitor(now_ns);
   }
   Snapshot s;
-  bool loaded = false;
-  for (int i = 0; i < 4 && !loaded; ++i) {
-    loaded = m.snapshot.try_load(s);
-  }
-  if (loaded) {
-    m.last_snapshot = s;
-  } else {
-    s = m.last_snapshot;
-  }
+  (void)m.feedback.read(s);  // a write that raced every attempt: the previous feedback
   out = s.fb;
-  const CanLinkFault f = m.current_fault();
-  if (f != CanLinkFault::kNone) {
-    out.fault_flags |= link_down(f) ? kFeedbackFaultLink : kFeedbackFaultDrive;
-    return link_down(f) ? DeviceStatus::kDisconnected : DeviceStatus::kFault;
-  }
-  if (s.fb.sequence == 0) {
-    return DeviceStatus::kNoData;
-  }
-  if (!m.armed.load(std::memory_order_acquire)) {
+  const DeviceStatus status = m.rt.feedback_status(out, m.rt.armed(), false);
+  if (status == DeviceStatus::kNotReady) {
     out.fault_flags |= kFeedbackFaultNotEnabled;
     out.mode = RobotMode::kDisabled;
-    return DeviceStatus::kNotReady;
   }
-  return DeviceStatus::kOk;
+  return status;
 }
 
 DeviceStatus CanopenLink::write(const ServoCommand& cmd, std::int64_t& sent_time_ns) noexcept {
   Impl& m = *impl_;
-  CanLinkFault f = m.current_fault();
   if (!m.streaming.load(std::memory_order_acquire)) {
-    return f == CanLinkFault::kNone
-               ? DeviceStatus::kNotReady
-               : (link_down(f) ? DeviceStatus::kDisconnected : DeviceStatus::kFault);
+    const DeviceStatus f = m.rt.fault_status();
+    return f == DeviceStatus::kOk ? DeviceStatus::kNotReady : f;
   }
   for (const double q : cmd.q_rad) {
     if (!std::isfinite(q)) {
-      m.latch(CanLinkFault::kBadCommand, 0);
+      m.latch(BusEvent::kBadCommand, 0);
       return DeviceStatus::kFault;
     }
   }
@@ -967,14 +971,11 @@ DeviceStatus CanopenLink::write(const ServoCommand& cmd, std::int64_t& sent_time
       m.cycle(cmd.tick_time_ns, &cmd);
     }
   } else {
-    m.command_slot.store(cmd);
+    m.commands.publish(cmd);
   }
   sent_time_ns = cmd.tick_time_ns;
-  f = m.current_fault();
-  if (f != CanLinkFault::kNone) {
-    return link_down(f) ? DeviceStatus::kDisconnected : DeviceStatus::kFault;
-  }
-  return DeviceStatus::kOk;
+  // After a fault the command still went to the drives that follow it (the controlled stop).
+  return m.rt.fault_status();
 }
 
 }  // namespace cr10::hal

@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "hal_codec/dobot_reply.hpp"
+#include "hal_linux/link_runtime.hpp"
 #include "platform/clock.hpp"
 #include "platform/seqlock.hpp"
 
@@ -181,101 +182,66 @@ struct Snapshot {
   std::uint8_t error_status = 0;
 };
 
-}  // namespace
-
-const char* to_string(LinkFault f) noexcept {
+// The text of a cause latched by read() or write() (which cannot allocate): `detail` is the
+// frame's robot mode (bits 0-15) and error status (bits 16-23).
+std::string describe_fault(LinkFault f, std::uint32_t detail) {
+  const unsigned mode = detail & 0xFFFFU;
+  const unsigned status = (detail >> 16) & 0xFFU;
   switch (f) {
-    case LinkFault::kNone:
-      return "none";
-    case LinkFault::kConnectionLost:
-      return "connection-lost";
-    case LinkFault::kFeedbackStale:
-      return "feedback-stale";
-    case LinkFault::kServoRejected:
-      return "servo-rejected";
-    case LinkFault::kRobotError:
-      return "robot-error";
-    case LinkFault::kBadCommand:
-      return "bad-command";
-    case LinkFault::kNotTcpMode:
-      return "not-tcp-mode";
-    case LinkFault::kServoAckMissing:
-      return "servo-ack-missing";
-    case LinkFault::kGarbageReply:
-      return "garbage-reply";
+    case LinkFault::kRobotAlarm:
+      return std::string(describe(f)) + " (RobotMode " + std::to_string(mode) + ", error status " +
+             std::to_string(status) + ")";
+    case LinkFault::kNotEnabled:
+      return std::string(describe(f)) + " (RobotMode " + std::to_string(mode) + ")";
+    default:
+      return describe(f);
   }
-  return "?";
 }
 
-namespace {
-
-// The text of a cause latched without one (by read() or write(), which cannot allocate).
-std::string describe_fault(LinkFault f, const DobotLinkConfig& cfg) {
-  switch (f) {
-    case LinkFault::kNone:
-      return {};
-    case LinkFault::kConnectionLost:
-      return "the connection to the controller was lost";
-    case LinkFault::kFeedbackStale:
-      return "no feedback frame for " + std::to_string(cfg.feedback_stale_s) + " s";
-    case LinkFault::kServoRejected:
-      return "the controller rejected a ServoJ";
-    case LinkFault::kRobotError:
-      return "the robot reports an alarm, error or collision, or left the enabled state while "
-             "streaming";
-    case LinkFault::kBadCommand:
-      return "a non-finite joint target was written";
-    case LinkFault::kNotTcpMode:
-      return "controller answered 'Control Mode Is Not Tcp' while streaming";
-    case LinkFault::kServoAckMissing:
-      return "no reply to a ServoJ within " + std::to_string(cfg.servo_ack_timeout_s) + " s";
-    case LinkFault::kGarbageReply:
-      return "a reply on the command port was not a Dobot reply";
-  }
-  return to_string(f);
-}
-
-// Printable excerpt of a reply for a message (non-printable bytes as \xNN, at most 48 bytes).
-std::string excerpt(std::string_view text) {
-  std::string out;
+// Printable excerpt of a reply for a message (non-printable bytes as \xNN, at most 48 bytes) into
+// `out` of `cap` bytes, NUL-terminated. No allocation (the I/O thread's fault path).
+void excerpt(std::string_view text, char* out, std::size_t cap) noexcept {
+  std::size_t n = 0;
+  const auto put = [&](const char* s) {
+    for (; *s != '\0' && n + 1 < cap; ++s) {
+      out[n++] = *s;
+    }
+  };
   for (std::size_t i = 0; i < text.size() && i < 48; ++i) {
     const auto c = static_cast<unsigned char>(text[i]);
+    char piece[8] = {};
     if (c >= 0x20 && c < 0x7F) {
-      out.push_back(static_cast<char>(c));
+      piece[0] = static_cast<char>(c);
     } else {
-      char hex[8];
-      std::snprintf(hex, sizeof(hex), "\\x%02X", c);
-      out += hex;
+      std::snprintf(piece, sizeof(piece), "\\x%02X", c);
     }
+    put(piece);
   }
   if (text.size() > 48) {
-    out += "...";
+    put("...");
   }
-  return out;
+  out[n] = '\0';
 }
 
 }  // namespace
 
 struct DobotTcpLink::Impl {
-  explicit Impl(DobotLinkConfig c) : cfg(std::move(c)) {
+  explicit Impl(DobotLinkConfig c)
+      : cfg(std::move(c)),
+        rt([](LinkFault f, std::uint32_t detail) { return describe_fault(f, detail); }) {
     label = "tcp:" + cfg.host + " (" + dobot::to_string(cfg.dialect) + ")";
-    // The texts the I/O thread writes on faults and reconnects: reserved here, so that those
-    // paths allocate nothing (tests/functional/test_noalloc_links.cpp).
-    diag.reserve(kTextCapacity);
-    fault_text.reserve(kTextCapacity);
-    io_error.reserve(kTextCapacity);
-    io_text.reserve(kTextCapacity);
+    // The connection error the I/O thread writes on reconnects: reserved here, so that path
+    // allocates nothing (tests/functional/test_noalloc_links.cpp).
+    io_error.reserve(1024);
     req.reply.reserve(dobot::ReplyFramer::kCapacity);
   }
-  static constexpr std::size_t kTextCapacity = 1024;
-  std::string io_error;  // I/O thread: the reconnect error
-  std::string io_text;   // I/O thread: a fault text being built
+  std::string io_error;                           // I/O thread: the reconnect error
+  char io_text[LinkRuntime::kTextCapacity] = {};  // I/O thread: a fault text being built
 
   DobotLinkConfig cfg;
   std::string label;
-  std::thread io;
-  std::atomic<bool> running{false};
-  bool started = false;
+  // The shared skeleton: fault latch, diagnostics, armed / connected flags, I/O thread.
+  LinkRuntime rt;
 
   // Sockets: owned by init() before the I/O thread starts, then by the I/O thread only.
   int dash_fd = -1;
@@ -289,24 +255,21 @@ struct DobotTcpLink::Impl {
   std::array<std::uint8_t, 16384> rx{};
 
   // Shared state.
-  std::atomic<bool> connected{false};
-  std::atomic<bool> armed{false};
-  std::atomic<std::uint8_t> fault{static_cast<std::uint8_t>(LinkFault::kNone)};
   std::atomic<std::int64_t> arm_time_ns{0};
-  platform::Seqlock<Snapshot> snapshot;
-  platform::Seqlock<dobot::FeedbackFrame> frame_slot;
-  platform::Seqlock<ServoCommand> command_slot;
-  Snapshot last_snapshot{};  // tick thread's copy, used if a load races a write
+  // activate() asks the I/O thread to drop a connection that delivers no feedback.
+  std::atomic<bool> reconnect_request{false};
+  Mailbox<Snapshot> feedback;                          // I/O thread -> read() (tick)
+  Mailbox<ServoCommand> commands;                      // write() (tick) -> I/O thread
+  platform::Seqlock<dobot::FeedbackFrame> frame_slot;  // -> latest_frame(), any thread
 
-  // Counters (written by the I/O thread, except link_faults).
+  // Counters (written by the I/O thread).
   std::atomic<std::uint64_t> servo_sent{0}, servo_stale{0}, servo_rejected{0}, replies{0},
-      unmatched{0}, overflows{0}, connects{0}, connect_failures{0}, link_faults{0}, frames{0},
-      resyncs{0}, dropped{0}, truncated{0}, servo_acked{0}, garbage{0};
+      unmatched{0}, overflows{0}, connects{0}, connect_failures{0}, frames{0}, resyncs{0},
+      dropped{0}, truncated{0}, servo_acked{0}, garbage{0};
 
   // I/O-thread-only servo state.
   std::int64_t last_sent_tick_ns = 0;
   std::uint64_t frame_seq = 0;
-  std::int64_t last_frame_rx_ns = 0;
   std::int64_t next_connect_ns = 0;
   double backoff_s = 0.0;
 
@@ -318,14 +281,7 @@ struct DobotTcpLink::Impl {
   std::size_t ack_count = 0;
   // A protocol fault found while reading replies, acted on after the read (I/O thread only).
   LinkFault proto_fault = LinkFault::kNone;
-  std::string proto_text;
-
-  // Diagnostics (main thread and I/O thread, short critical sections; never the tick): the
-  // connection error (diag) and the latched cause's text (fault_text, for fault_text_kind).
-  mutable std::mutex diag_mu;
-  std::string diag;
-  std::string fault_text;
-  LinkFault fault_text_kind = LinkFault::kNone;
+  char proto_text[LinkRuntime::kTextCapacity] = {};
 
   // One outstanding dashboard request from the main thread.
   std::mutex req_mu;
@@ -341,37 +297,7 @@ struct DobotTcpLink::Impl {
     std::string reply;
   } req;
 
-  void set_diag(std::string_view text) {
-    const std::lock_guard<std::mutex> lock(diag_mu);
-    diag = text;
-  }
-
-  // Latches a fault with its text (I/O thread; no allocation for texts within kTextCapacity). The
-  // cause and its text become visible
-  // together: both are written under diag_mu, and last_error() takes diag_mu, so a reader that
-  // saw the cause (set inside the critical section) cannot take the lock before the text is in.
-  // The first cause wins, and so does its text.
-  void latch(LinkFault f, std::string_view text) {
-    const std::lock_guard<std::mutex> lock(diag_mu);
-    armed.store(false, std::memory_order_release);
-    std::uint8_t none = static_cast<std::uint8_t>(LinkFault::kNone);
-    if (fault.compare_exchange_strong(none, static_cast<std::uint8_t>(f))) {
-      link_faults.fetch_add(1, std::memory_order_relaxed);
-      fault_text = text;
-      fault_text_kind = f;
-    }
-  }
-
-  // Latches a fault; the first cause wins until activate() clears it. Any thread, no allocation.
-  // It has no text of its own: last_error() describes a cause whose text is not in fault_text
-  // (fault_text_kind differs), so a reader never sees this cause with another cause's text.
-  void latch(LinkFault f) noexcept {
-    armed.store(false, std::memory_order_release);
-    std::uint8_t none = static_cast<std::uint8_t>(LinkFault::kNone);
-    if (fault.compare_exchange_strong(none, static_cast<std::uint8_t>(f))) {
-      link_faults.fetch_add(1, std::memory_order_relaxed);
-    }
-  }
+  [[nodiscard]] bool connected() const noexcept { return rt.transport_up(); }
 
   bool connect_all(std::string& error) {
     dash_fd = connect_tcp(cfg.host, cfg.dashboard_port, cfg.connect_timeout_s, error);
@@ -401,11 +327,10 @@ struct DobotTcpLink::Impl {
     resync.reset();
     ack_count = 0;
     proto_fault = LinkFault::kNone;
-    set_diag(std::string());
-    last_frame_rx_ns = platform::monotonic_ns();
+    rt.set_diag({});
     backoff_s = cfg.reconnect_backoff_min_s;
     connects.fetch_add(1, std::memory_order_relaxed);
-    connected.store(true, std::memory_order_release);
+    rt.set_transport_up(true);
     return true;
   }
 
@@ -420,12 +345,13 @@ struct DobotTcpLink::Impl {
     }
   }
 
+  // A transport fact: the sockets are closed and `why` latched at once (I/O thread).
   void disconnect(LinkFault why, std::string_view text) {
     close_fd(dash_fd);
     close_fd(motion_fd);
     close_fd(fb_fd);
-    connected.store(false, std::memory_order_release);
-    latch(why, text);
+    rt.set_transport_up(false);
+    rt.latch(why, text);
     fail_request("connection lost");
     next_connect_ns = platform::monotonic_ns() + to_ns(backoff_s);
   }
@@ -447,9 +373,8 @@ struct DobotTcpLink::Impl {
     s.raw_mode = f.robot_mode;
     s.error_status = f.error_status;
     frame_slot.store(f);
-    snapshot.store(s);
+    feedback.publish(s);
     frames.fetch_add(1, std::memory_order_relaxed);
-    last_frame_rx_ns = rx_ns;
   }
 
   // Returns false when the peer closed or the socket failed.
@@ -509,17 +434,17 @@ struct DobotTcpLink::Impl {
     }
     if (servo_reply) {
       servo_rejected.fetch_add(1, std::memory_order_relaxed);
-      if (armed.load(std::memory_order_acquire)) {
+      if (rt.armed()) {
         const dobot::ErrorInfo e = dobot::reply_error(r);
-        set_text(io_text, {"ServoJ rejected: ", std::to_string(r.error_id), " (",
-                           dobot::describe(e.kind), "): ", text});
-        latch(LinkFault::kServoRejected, io_text);
+        rt.latchf(LinkFault::kCommandRejected, "ServoJ rejected: %d (%s): %.*s",
+                  static_cast<int>(r.error_id), dobot::describe(e.kind),
+                  static_cast<int>(std::min<std::size_t>(text.size(), 256)), text.data());
       }
       return;
     }
-    if (r.kind == dobot::Reply::Kind::kNotTcpMode && armed.load(std::memory_order_acquire)) {
-      latch(LinkFault::kNotTcpMode,
-            "controller answered 'Control Mode Is Not Tcp' while streaming");
+    if (r.kind == dobot::Reply::Kind::kNotTcpMode && rt.armed()) {
+      rt.latch(LinkFault::kCommandRejected,
+               "controller answered 'Control Mode Is Not Tcp' while streaming");
       return;
     }
     if (r.kind == dobot::Reply::Kind::kMalformed) {
@@ -527,11 +452,13 @@ struct DobotTcpLink::Impl {
       // may stand in for a ServoJ acknowledgement or rejection: the command channel cannot be
       // trusted. Latched and reconnected by run() after this read.
       garbage.fetch_add(1, std::memory_order_relaxed);
-      if ((armed.load(std::memory_order_acquire) || ack_count > 0) &&
-          proto_fault == LinkFault::kNone) {
-        proto_fault = LinkFault::kGarbageReply;
-        proto_text = "garbage reply on the " + std::string(dobot::to_string(cfg.dialect)) +
-                     " command port while streaming: '" + excerpt(text) + "'";
+      if ((rt.armed() || ack_count > 0) && proto_fault == LinkFault::kNone) {
+        char shown[256];
+        excerpt(text, shown, sizeof(shown));
+        proto_fault = LinkFault::kStreamCorrupt;
+        std::snprintf(proto_text, sizeof(proto_text),
+                      "garbage reply on the %s command port while streaming: '%s'",
+                      dobot::to_string(cfg.dialect), shown);
       }
       return;
     }
@@ -577,11 +504,12 @@ struct DobotTcpLink::Impl {
   }
 
   void service_servo(std::int64_t now) {
-    if (!armed.load(std::memory_order_acquire)) {
+    if (!rt.armed()) {
       return;
     }
     ServoCommand c;
-    if (!command_slot.try_load(c) || c.sequence == 0 || c.tick_time_ns <= last_sent_tick_ns) {
+    (void)commands.read(c);  // the newest command (or the previous one, never sent twice)
+    if (c.sequence == 0 || c.tick_time_ns <= last_sent_tick_ns) {
       return;
     }
     const std::int64_t period_ns = to_ns(servo_period_s(cfg));
@@ -607,7 +535,7 @@ struct DobotTcpLink::Impl {
     char buf[dobot::kMaxCommandLength];
     const std::size_t n = dobot::format_servoj(cfg.dialect, p, buf, sizeof(buf));
     if (n == 0) {
-      latch(LinkFault::kBadCommand);
+      rt.latch_now(LinkFault::kBadCommand);
       return;
     }
     TxBuffer& tx = cfg.dialect == dobot::Dialect::kV3 ? motion_tx : dash_tx;
@@ -615,8 +543,8 @@ struct DobotTcpLink::Impl {
       servo_sent.fetch_add(1, std::memory_order_relaxed);
       if (cfg.dialect == dobot::Dialect::kV4) {
         if (ack_count == kAckRing) {
-          proto_fault = LinkFault::kServoAckMissing;
-          proto_text = std::to_string(kAckRing) + " ServoJ without a reply";
+          proto_fault = LinkFault::kStreamCorrupt;
+          std::snprintf(proto_text, sizeof(proto_text), "%zu ServoJ without a reply", kAckRing);
         } else {
           ack_sent_ns[(ack_head + ack_count) % kAckRing] = now;
           ++ack_count;
@@ -627,18 +555,16 @@ struct DobotTcpLink::Impl {
   }
 
   void run() {
-    const std::int64_t stale_ns = to_ns(cfg.feedback_stale_s);
     const std::int64_t ack_timeout_ns = to_ns(cfg.servo_ack_timeout_s);
     const auto poll_ts = timespec{0, static_cast<long>(to_ns(cfg.io_poll_interval_s))};
-    while (running.load(std::memory_order_acquire)) {
+    while (rt.running()) {
       std::int64_t now = platform::monotonic_ns();
-      if (!connected.load(std::memory_order_acquire)) {
+      if (!connected()) {
         fail_request("not connected");
         if (now >= next_connect_ns) {
           if (!connect_all(io_error)) {
             connect_failures.fetch_add(1, std::memory_order_relaxed);
-            set_text(io_text, {"reconnect failed: ", io_error});
-            set_diag(io_text);
+            rt.set_diagf("reconnect failed: %s", io_error.c_str());
             backoff_s = std::min(backoff_s * 2.0, cfg.reconnect_backoff_max_s);
             next_connect_ns = platform::monotonic_ns() + to_ns(backoff_s);
           }
@@ -646,6 +572,13 @@ struct DobotTcpLink::Impl {
           const timespec ts{0, 2'000'000};
           ::nanosleep(&ts, nullptr);
         }
+        continue;
+      }
+      if (reconnect_request.exchange(false, std::memory_order_acq_rel)) {
+        std::snprintf(io_text, sizeof(io_text),
+                      "no feedback frame on port %d within %.3g s of activate(): reconnecting",
+                      cfg.feedback_port, cfg.command_timeout_s);
+        disconnect(LinkFault::kLinkLost, io_text);
         continue;
       }
       std::array<pollfd, 3> fds{};
@@ -659,8 +592,8 @@ struct DobotTcpLink::Impl {
       }
       const int rc = ::ppoll(fds.data(), count, &poll_ts, nullptr);
       if (rc < 0 && errno != EINTR) {
-        set_text(io_text, {"poll: ", std::strerror(errno)});
-        disconnect(LinkFault::kConnectionLost, io_text);
+        std::snprintf(io_text, sizeof(io_text), "poll: %s", std::strerror(errno));
+        disconnect(LinkFault::kLinkLost, io_text);
         continue;
       }
       const char* lost = nullptr;
@@ -683,7 +616,7 @@ struct DobotTcpLink::Impl {
         }
       }
       if (lost != nullptr) {
-        disconnect(LinkFault::kConnectionLost, lost);
+        disconnect(LinkFault::kLinkLost, lost);
         continue;
       }
       now = platform::monotonic_ns();
@@ -693,9 +626,10 @@ struct DobotTcpLink::Impl {
       // bounds how long the controller may stay silent.
       if (proto_fault == LinkFault::kNone && ack_count > 0 &&
           now - ack_sent_ns[ack_head] > ack_timeout_ns) {
-        proto_fault = LinkFault::kServoAckMissing;
-        proto_text = "no reply to a ServoJ within " + std::to_string(cfg.servo_ack_timeout_s) +
-                     " s (" + std::to_string(ack_count) + " unanswered)";
+        proto_fault = LinkFault::kStreamCorrupt;
+        std::snprintf(proto_text, sizeof(proto_text),
+                      "no reply to a ServoJ within %g s (%zu unanswered)", cfg.servo_ack_timeout_s,
+                      ack_count);
       }
       if (proto_fault != LinkFault::kNone) {
         // Reconnecting is the one way back to a command channel whose answers can be matched.
@@ -705,14 +639,10 @@ struct DobotTcpLink::Impl {
         continue;
       }
       if (!dash_tx.flush(dash_fd) || (motion_fd >= 0 && !motion_tx.flush(motion_fd))) {
-        set_text(io_text, {"send: ", std::strerror(errno)});
-        disconnect(LinkFault::kConnectionLost, io_text);
-        continue;
+        std::snprintf(io_text, sizeof(io_text), "send: %s", std::strerror(errno));
+        disconnect(LinkFault::kLinkLost, io_text);
       }
-      if (now - last_frame_rx_ns > stale_ns) {
-        set_text(io_text, {"no feedback frame for ", std::to_string(cfg.feedback_stale_s), " s"});
-        disconnect(LinkFault::kFeedbackStale, io_text);
-      }
+      // No feedback age here: the core's feedback watchdog is the only one (feedback_timeout_s).
     }
   }
 };
@@ -732,25 +662,15 @@ const char* DobotTcpLink::name() const noexcept {
 }
 
 bool DobotTcpLink::connected() const noexcept {
-  return impl_->connected.load(std::memory_order_acquire);
+  return impl_->connected();
 }
 
 LinkFault DobotTcpLink::fault() const noexcept {
-  return static_cast<LinkFault>(impl_->fault.load(std::memory_order_acquire));
+  return impl_->rt.fault();
 }
 
 std::string DobotTcpLink::last_error() const {
-  const Impl& m = *impl_;
-  const std::lock_guard<std::mutex> lock(m.diag_mu);
-  const auto f = static_cast<LinkFault>(m.fault.load(std::memory_order_acquire));
-  if (f == LinkFault::kNone) {
-    return m.diag;
-  }
-  std::string text = m.fault_text_kind == f ? m.fault_text : describe_fault(f, m.cfg);
-  if (!m.diag.empty()) {
-    text += "; " + m.diag;
-  }
-  return text;
+  return impl_->rt.last_error();
 }
 
 bool DobotTcpLink::latest_frame(dobot::FeedbackFrame& out) const noexcept {
@@ -782,14 +702,13 @@ DobotLinkStats DobotTcpLink::stats() const noexcept {
   s.reply_overflows = m.overflows.load(std::memory_order_relaxed);
   s.connects = m.connects.load(std::memory_order_relaxed);
   s.connect_failures = m.connect_failures.load(std::memory_order_relaxed);
-  s.link_faults = m.link_faults.load(std::memory_order_relaxed);
+  s.link_faults = m.rt.faults_latched();
   return s;
 }
 
 bool DobotTcpLink::init(std::string& error) {
   Impl& m = *impl_;
-  if (m.started) {
-    error = "init() called twice";
+  if (!m.rt.check_first_init(error)) {
     return false;
   }
   if (!validate(m.cfg, error)) {
@@ -799,32 +718,28 @@ bool DobotTcpLink::init(std::string& error) {
   if (!m.connect_all(error)) {
     error = "cannot connect to the " + std::string(dobot::to_string(m.cfg.dialect)) +
             " controller: " + error;
-    m.set_diag(error);
+    m.rt.latch(LinkFault::kConnectFailed, error);
     return false;
   }
-  m.running.store(true, std::memory_order_release);
-  m.io = std::thread([&m] { m.run(); });
-  m.started = true;
+  m.rt.clear_fault();  // an earlier init()'s kConnectFailed
+  m.rt.start_io([&m] { m.run(); });
+  m.rt.set_started(true);
   return true;
 }
 
 void DobotTcpLink::shutdown() noexcept {
   Impl& m = *impl_;
-  m.armed.store(false, std::memory_order_release);
-  m.running.store(false, std::memory_order_release);
-  if (m.io.joinable()) {
-    m.io.join();
-  }
+  m.rt.stop_io();
   close_fd(m.dash_fd);
   close_fd(m.motion_fd);
   close_fd(m.fb_fd);
-  m.connected.store(false, std::memory_order_release);
-  m.started = false;
+  m.rt.set_transport_up(false);
+  m.rt.set_started(false);
 }
 
 bool DobotTcpLink::request(std::string_view command, std::string& reply, std::string& error) {
   Impl& m = *impl_;
-  if (!m.started) {
+  if (!m.rt.started()) {
     error = "link not initialised";
     return false;
   }
@@ -885,29 +800,61 @@ bool checked_request(DobotTcpLink& link, std::string_view command, dobot::Reply&
   return true;
 }
 
+// Waits until `pred` holds or `deadline_ns` (CLOCK_MONOTONIC) passes, polling every `step`.
+template <typename Pred>
+bool wait_until(std::int64_t deadline_ns, std::chrono::milliseconds step, Pred&& pred) {
+  while (!pred()) {
+    if (platform::monotonic_ns() >= deadline_ns) {
+      return pred();
+    }
+    std::this_thread::sleep_for(step);
+  }
+  return true;
+}
+
 }  // namespace
 
 bool DobotTcpLink::activate(std::string& error) {
   Impl& m = *impl_;
-  if (!m.started) {
+  if (!m.rt.started()) {
     error = "activate() before a successful init()";
     return false;
   }
-  m.armed.store(false, std::memory_order_release);
+  m.rt.disarm();
   // A connection lost during the sequence (e.g. a reconnect refused while the controller still
   // holds the previous dashboard client) is retried until the connect deadline.
   const std::int64_t connect_deadline =
       platform::monotonic_ns() +
       to_ns(m.cfg.connect_timeout_s * 3.0 + m.cfg.reconnect_backoff_max_s);
+  const auto ms = std::chrono::milliseconds(1);
   for (;;) {
-    while (!connected() && platform::monotonic_ns() < connect_deadline) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
+    (void)wait_until(connect_deadline, std::chrono::milliseconds(5),
+                     [this] { return connected(); });
     if (!connected()) {
       error = "not connected to " + m.cfg.host + ": " + last_error();
       return false;
     }
     const std::uint64_t connects_before = m.connects.load(std::memory_order_acquire);
+    // The connection must deliver feedback: one that is open but silent (a pulled cable, a hung
+    // controller; TCP may not notice for minutes) is dropped and made again. This is the link's
+    // reconnect policy, not a feedback watchdog: the core's feedback_timeout_s is the only one.
+    const std::uint64_t frames_before = m.frames.load(std::memory_order_acquire);
+    const bool flowing =
+        wait_until(platform::monotonic_ns() + to_ns(m.cfg.command_timeout_s), ms,
+                   [&m, frames_before] { return m.frames.load() > frames_before; });
+    if (!flowing) {
+      if (platform::monotonic_ns() >= connect_deadline) {
+        error = "no feedback frame from " + m.cfg.host + " on port " +
+                std::to_string(m.cfg.feedback_port) + " within " +
+                std::to_string(m.cfg.command_timeout_s) + " s, also after reconnecting";
+        return false;
+      }
+      m.reconnect_request.store(true, std::memory_order_release);
+      (void)wait_until(connect_deadline, ms, [this, &m, connects_before] {
+        return !connected() || m.connects.load() != connects_before;
+      });
+      continue;
+    }
     if (activate_once(error)) {
       return true;
     }
@@ -961,36 +908,27 @@ bool DobotTcpLink::activate_once(std::string& error) {
   }
   // A frame received after the enable that shows the enabled state, so read() starts fresh.
   const std::uint64_t frames_before = m.frames.load(std::memory_order_acquire);
-  const std::int64_t frame_deadline = platform::monotonic_ns() + 2 * to_ns(m.cfg.feedback_stale_s);
-  bool fresh = false;
-  while (!fresh && platform::monotonic_ns() < frame_deadline) {
+  const std::int64_t frame_deadline = platform::monotonic_ns() + to_ns(m.cfg.command_timeout_s);
+  const bool fresh = wait_until(frame_deadline, std::chrono::milliseconds(1), [&m, frames_before] {
     Snapshot s;
-    fresh = m.frames.load(std::memory_order_acquire) > frames_before && m.snapshot.try_load(s) &&
-            mode_accepts_servo(s.fb.mode);
-    if (!fresh) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-  }
+    return m.frames.load(std::memory_order_acquire) > frames_before && m.feedback.peek(s) &&
+           mode_accepts_servo(s.fb.mode);
+  });
   if (!fresh) {
     error = "no feedback frame showing the enabled robot on port " +
             std::to_string(m.cfg.feedback_port) + " within " +
-            std::to_string(2.0 * m.cfg.feedback_stale_s) + " s";
+            std::to_string(m.cfg.command_timeout_s) + " s";
     return false;
   }
   m.arm_time_ns.store(platform::monotonic_ns(), std::memory_order_release);
-  {
-    const std::lock_guard<std::mutex> lock(m.diag_mu);
-    m.fault.store(static_cast<std::uint8_t>(LinkFault::kNone), std::memory_order_release);
-    m.fault_text_kind = LinkFault::kNone;
-    m.fault_text.clear();
-  }
-  m.armed.store(true, std::memory_order_release);
+  m.rt.clear_fault();
+  m.rt.arm();
   return true;
 }
 
 void DobotTcpLink::deactivate() noexcept {
   Impl& m = *impl_;
-  const bool was_armed = m.armed.exchange(false, std::memory_order_acq_rel);
+  const bool was_armed = m.rt.disarm();
   if (!was_armed || !connected()) {
     return;
   }
@@ -1003,73 +941,42 @@ void DobotTcpLink::deactivate() noexcept {
   }
 }
 
-DeviceStatus DobotTcpLink::read(std::int64_t now_ns, RobotFeedback& out) noexcept {
+DeviceStatus DobotTcpLink::read(std::int64_t /*now_ns*/, RobotFeedback& out) noexcept {
   Impl& m = *impl_;
   Snapshot s;
-  bool loaded = false;
-  for (int i = 0; i < 4 && !loaded; ++i) {
-    loaded = m.snapshot.try_load(s);
-  }
-  if (loaded) {
-    m.last_snapshot = s;
-  } else {
-    s = m.last_snapshot;  // a write raced every attempt: use the previous frame
-  }
+  (void)m.feedback.read(s);  // a write that raced every attempt: the previous frame
   out = s.fb;
-  const bool armed = m.armed.load(std::memory_order_acquire);
+  const bool accepts = mode_accepts_servo(s.fb.mode);
   const bool alarm = s.fb.mode == RobotMode::kError || s.error_status != 0;
   if (alarm) {
     out.fault_flags |= kFeedbackFaultAlarm;
   }
-  if (!mode_accepts_servo(s.fb.mode)) {
+  if (!accepts) {
     out.fault_flags |= kFeedbackFaultNotEnabled;
   }
-  // Safety-critical: a fault latches until activate(); the core must stop.
-  if (armed && s.fb.sequence != 0 &&
-      now_ns - s.fb.receive_time_ns > to_ns(m.cfg.feedback_stale_s)) {
-    m.latch(LinkFault::kFeedbackStale);
+  // Safety-critical: an alarm or a robot leaving the enabled state while armed latches until
+  // activate(); the core must stop.
+  if (m.rt.armed() && s.fb.sequence != 0 && (alarm || !accepts)) {
+    const auto detail = static_cast<std::uint32_t>(
+        (s.raw_mode & 0xFFFFU) | (static_cast<std::uint32_t>(s.error_status) << 16));
+    (void)m.rt.latch_now(alarm ? LinkFault::kRobotAlarm : LinkFault::kNotEnabled, detail);
   }
-  if (armed && s.fb.sequence != 0 && (alarm || !mode_accepts_servo(s.fb.mode))) {
-    m.latch(LinkFault::kRobotError);
-  }
-  const auto f = static_cast<LinkFault>(m.fault.load(std::memory_order_acquire));
-  if (f != LinkFault::kNone) {
-    out.fault_flags |=
-        (f == LinkFault::kServoRejected) ? kFeedbackFaultRejected : kFeedbackFaultLink;
-    if (f == LinkFault::kRobotError) {
-      out.fault_flags |= kFeedbackFaultAlarm;
-    }
-    const bool link_down = f == LinkFault::kConnectionLost || f == LinkFault::kFeedbackStale ||
-                           !m.connected.load(std::memory_order_acquire);
-    return link_down ? DeviceStatus::kDisconnected : DeviceStatus::kFault;
-  }
-  if (s.fb.sequence == 0) {
-    return DeviceStatus::kNoData;
-  }
-  if (!mode_accepts_servo(s.fb.mode)) {
-    return alarm ? DeviceStatus::kFault : DeviceStatus::kNotReady;
-  }
-  return DeviceStatus::kOk;
+  return m.rt.feedback_status(out, accepts, alarm);
 }
 
 DeviceStatus DobotTcpLink::write(const ServoCommand& cmd, std::int64_t& sent_time_ns) noexcept {
   Impl& m = *impl_;
-  const auto f = static_cast<LinkFault>(m.fault.load(std::memory_order_acquire));
-  if (f != LinkFault::kNone) {
-    return (f == LinkFault::kConnectionLost || f == LinkFault::kFeedbackStale)
-               ? DeviceStatus::kDisconnected
-               : DeviceStatus::kFault;
-  }
-  if (!m.armed.load(std::memory_order_acquire)) {
-    return DeviceStatus::kNotReady;
+  const DeviceStatus status = m.rt.command_status();
+  if (status != DeviceStatus::kOk) {
+    return status;
   }
   for (const double q : cmd.q_rad) {
     if (!std::isfinite(q)) {
-      m.latch(LinkFault::kBadCommand);
+      (void)m.rt.latch_now(LinkFault::kBadCommand);
       return DeviceStatus::kFault;
     }
   }
-  m.command_slot.store(cmd);
+  m.commands.publish(cmd);
   sent_time_ns = cmd.tick_time_ns;
   return DeviceStatus::kOk;
 }

@@ -76,7 +76,6 @@ DobotLinkConfig link_config(const DobotControllerSim& sim, dobot::Dialect d) {
   c.connect_timeout_s = 0.5;
   c.command_timeout_s = 0.5;
   c.enable_timeout_s = 0.5;
-  c.feedback_stale_s = 0.08;
   c.reconnect_backoff_min_s = 0.02;
   c.reconnect_backoff_max_s = 0.1;
   return c;
@@ -383,7 +382,6 @@ TEST_CASE("replies split across segments and joined in one segment are matched",
   lc.dashboard_port = server.dash_port();
   lc.feedback_port = server.fb_port();
   lc.command_timeout_s = 1.0;
-  lc.feedback_stale_s = 0.2;
   DobotTcpLink link(lc);
   std::string error;
   REQUIRE(link.init(error));
@@ -424,8 +422,8 @@ TEST_CASE("an error reply to ServoJ latches a fault with its code and meaning", 
   REQUIRE(link.write(c, sent_ns) == DeviceStatus::kOk);
   RobotFeedback fb;
   REQUIRE(wait_for([&] { return link.read(mono_ns(), fb) == DeviceStatus::kFault; }, 0.5));
-  CHECK(link.fault() == LinkFault::kServoRejected);
-  CHECK((fb.fault_flags & kFeedbackFaultRejected) != 0);
+  CHECK(link.fault() == LinkFault::kCommandRejected);
+  CHECK(fb.link_fault == LinkFault::kCommandRejected);
   CHECK(link.last_error().find("-40002") != std::string::npos);
   CHECK(link.last_error().find("out of range") != std::string::npos);
   CHECK(link.write(c, sent_ns) == DeviceStatus::kFault);
@@ -517,8 +515,9 @@ TEST_CASE("a drop mid-stream faults read, the link reconnects and activate re-ar
   sim.drop_connections();
   RobotFeedback fb;
   REQUIRE(wait_for([&] { return link.read(mono_ns(), fb) == DeviceStatus::kDisconnected; }, 0.5));
-  CHECK((fb.fault_flags & kFeedbackFaultLink) != 0);
-  CHECK(link.fault() == LinkFault::kConnectionLost);
+  CHECK(fb.link_fault == LinkFault::kLinkLost);
+  CHECK(link.fault() == LinkFault::kLinkLost);
+  CHECK(link.last_error().find("closed by the controller") != std::string::npos);
   std::int64_t sent_ns = 0;
   CHECK(link.write(ServoCommand{}, sent_ns) == DeviceStatus::kDisconnected);
   REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
@@ -533,22 +532,40 @@ TEST_CASE("a drop mid-stream faults read, the link reconnects and activate re-ar
   CHECK(wait_for([&] { return sim.servo_log().size() >= before + 3; }, 0.5));
 }
 
-TEST_CASE("stale feedback latches a disconnect", "[link]") {
+TEST_CASE("paused feedback is returned with its age, never judged by the link", "[link]") {
+  // The core's feedback_timeout_s is the only feedback watchdog: the link keeps returning the
+  // newest frame with its receive time, and activate() reconnects a connection that went silent.
   DobotControllerSim sim(sim_config(dobot::Dialect::kV4));
   std::string error;
   REQUIRE(sim.start(error));
   DobotTcpLink link(link_config(sim, dobot::Dialect::kV4));
   REQUIRE(link.init(error));
   REQUIRE(activate_ok(link));
-  sim.set_feedback_paused(true);
   RobotFeedback fb;
-  const std::int64_t t0 = mono_ns();
-  REQUIRE(wait_for([&] { return link.read(mono_ns(), fb) == DeviceStatus::kDisconnected; }, 0.5));
-  CHECK(static_cast<double>(mono_ns() - t0) * 1e-9 < 0.3);
-  CHECK(link.fault() == LinkFault::kFeedbackStale);
+  REQUIRE(link.read(mono_ns(), fb) == DeviceStatus::kOk);
+  sim.set_feedback_paused(true);
+  sleep_s(0.05);
+  REQUIRE(link.read(mono_ns(), fb) == DeviceStatus::kOk);
+  const std::uint64_t seq = fb.sequence;
+  const std::int64_t rx_ns = fb.receive_time_ns;
+  sleep_s(0.3);
+  const std::int64_t now = mono_ns();
+  CHECK(link.read(now, fb) == DeviceStatus::kOk);
+  CHECK(fb.sequence == seq);
+  CHECK(fb.receive_time_ns == rx_ns);
+  CHECK(static_cast<double>(now - fb.receive_time_ns) * 1e-9 > 0.3);  // for the core to judge
+  CHECK(link.fault() == LinkFault::kNone);
+  CHECK(link.connected());
+  // Re-arming while the stream stays silent: activate() drops and remakes the connection, then
+  // reports the silence.
+  const std::uint64_t connects = link.stats().connects;
+  CHECK_FALSE(link.activate(error));
+  CHECK(error.find("no feedback frame") != std::string::npos);
+  CHECK(link.stats().connects > connects);
   sim.set_feedback_paused(false);
-  REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
   REQUIRE(activate_ok(link));
+  CHECK(link.read(mono_ns(), fb) == DeviceStatus::kOk);
+  CHECK(link.fault() == LinkFault::kNone);
 }
 
 TEST_CASE("an alarm while streaming faults read until activate clears it", "[link]") {
@@ -562,7 +579,8 @@ TEST_CASE("an alarm while streaming faults read until activate clears it", "[lin
   RobotFeedback fb;
   REQUIRE(wait_for([&] { return link.read(mono_ns(), fb) == DeviceStatus::kFault; }, 0.5));
   CHECK((fb.fault_flags & kFeedbackFaultAlarm) != 0);
-  CHECK(link.fault() == LinkFault::kRobotError);
+  CHECK(fb.link_fault == LinkFault::kRobotAlarm);
+  CHECK(link.fault() == LinkFault::kRobotAlarm);
   REQUIRE(activate_ok(link));  // ClearError() clears the simulated alarm
   CHECK(link.read(mono_ns(), fb) == DeviceStatus::kOk);
 }
@@ -709,14 +727,16 @@ TEST_CASE("a stream of truncated frames is stale feedback, not fresh", "[link]")
   sim.inject_truncated_frames(1000, 1'000'000);  // every frame from now on is cut
   const std::uint64_t frames_at_injection = link.stats().frames;
   RobotFeedback fb;
-  REQUIRE(wait_for([&] { return link.fault() != LinkFault::kNone; }, 2.0));
-  CHECK(link.fault() == LinkFault::kFeedbackStale);
-  CHECK(link.last_error().find("no feedback frame") != std::string::npos);
-  CHECK(link.read(mono_ns(), fb) == DeviceStatus::kDisconnected);
+  REQUIRE(wait_for([&] { return link.stats().truncated_frames >= 10; }, 2.0));
+  // No cut frame became feedback: the newest frame's receive time stopped, so its age grows
+  // past the core's feedback_timeout_s (the link itself judges no age).
+  const std::int64_t now = mono_ns();
+  CHECK(link.read(now, fb) == DeviceStatus::kOk);
+  CHECK(static_cast<double>(now - fb.receive_time_ns) * 1e-9 > 0.05);
+  CHECK(link.fault() == LinkFault::kNone);
   // At most the frames already on the way when the injection began were decoded; every cut
-  // frame (about one per 8 ms until the fault) was counted and dropped.
+  // frame was counted and dropped.
   CHECK(link.stats().frames <= frames_at_injection + 2);
-  CHECK(link.stats().truncated_frames >= 3);
 }
 
 TEST_CASE("a garbage ServoJ reply latches a garbage-reply fault with its text, then re-arms",
@@ -736,7 +756,7 @@ TEST_CASE("a garbage ServoJ reply latches a garbage-reply fault with its text, t
   (void)stream(link, sim.q_rad(), 20, seq);
   REQUIRE(wait_for([&] { return link.fault() != LinkFault::kNone; }, 1.0));
   CHECK(sim.stats().acks_garbled == 1);
-  CHECK(link.fault() == LinkFault::kGarbageReply);
+  CHECK(link.fault() == LinkFault::kStreamCorrupt);
   CHECK(link.last_error().find("garbage reply") != std::string::npos);
   CHECK(link.stats().garbage_replies == 1);
   RobotFeedback fb;
@@ -770,11 +790,11 @@ TEST_CASE("every V4 ServoJ is acknowledged; a missing acknowledgement latches a 
   (void)stream(link, sim.q_rad(), 10, seq);
   REQUIRE(wait_for([&] { return link.fault() != LinkFault::kNone; }, 1.0));
   CHECK(sim.stats().acks_dropped == 1);
-  CHECK(link.fault() == LinkFault::kServoAckMissing);
+  CHECK(link.fault() == LinkFault::kStreamCorrupt);
   CHECK(link.last_error().find("no reply to a ServoJ within 0.1") != std::string::npos);
   // Later acknowledgements do not hide the missing one: the fault stays latched.
   (void)stream(link, sim.q_rad(), 5, seq);
-  CHECK(link.fault() == LinkFault::kServoAckMissing);
+  CHECK(link.fault() == LinkFault::kStreamCorrupt);
   REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
   REQUIRE(activate_ok(link));
   (void)stream(link, sim.q_rad(), 20, seq);
@@ -801,8 +821,8 @@ TEST_CASE("a V3 ServoJ needs no acknowledgement", "[link]") {
 }
 
 TEST_CASE("a cause latched by read() is never shown with another cause's text", "[link]") {
-  // read() latches kRobotError and kFeedbackStale without a text (it may not allocate); a reader
-  // that sees the cause must get that cause's description, not an older or empty message.
+  // read() latches kRobotAlarm without a text (it may not allocate); a reader that sees the cause
+  // must get that cause's description, not an older or empty message.
   DobotControllerSim sim(sim_config(dobot::Dialect::kV4));
   std::string error;
   REQUIRE(sim.start(error));
@@ -822,7 +842,7 @@ TEST_CASE("a cause latched by read() is never shown with another cause's text", 
         1.0));
     const LinkFault f = link.fault();
     const std::string text = link.last_error();
-    CHECK(f == LinkFault::kRobotError);
+    CHECK(f == LinkFault::kRobotAlarm);
     CHECK(text.find("alarm") != std::string::npos);
   }
 }

@@ -314,14 +314,18 @@ TEST_CASE("sim link: non-finite and out-of-range commands are rejected", "[sim_l
   bad[2] = model.limits.q_max_rad(2) + 0.01;
   CHECK(link.write(command(bad, 0, 2), sent) == DeviceStatus::kFault);
   CHECK(link.commands_rejected() == 2U);
-  CHECK(link.read(kTickNs, fb) == DeviceStatus::kOk);
-  CHECK((fb.fault_flags & cr10::hal::kFeedbackFaultRejected) != 0);
+  CHECK(link.fault() == cr10::hal::LinkFault::kCommandRejected);
+  CHECK(link.read(kTickNs, fb) == DeviceStatus::kFault);
+  CHECK(fb.link_fault == cr10::hal::LinkFault::kCommandRejected);
+  CHECK(fb.fault_flags == 0U);  // the robot's own frame reports nothing
   for (std::size_t i = 0; i < kJointCount; ++i) {
     CHECK(link.plant().target_rad()[i] == home()[i]);  // the bad targets never reached it
   }
   CHECK(link.write(command(home(), kTickNs, 3), sent) == DeviceStatus::kOk);
   CHECK(link.read(2 * kTickNs, fb) == DeviceStatus::kOk);
   CHECK(fb.fault_flags == 0U);
+  CHECK(fb.link_fault == cr10::hal::LinkFault::kNone);
+  CHECK(link.fault() == cr10::hal::LinkFault::kNone);
 }
 
 TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]") {

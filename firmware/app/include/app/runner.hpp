@@ -72,6 +72,7 @@ struct RunSummary {
   std::uint64_t log_rows = 0;          //!< rows written to the run log
   std::string log_error;     //!< first write error of the run log ("" = none); exit code 1
   std::string stop_error;    //!< the controlled stop did not complete ("" = it did); exit 1
+  std::string link_fault;    //!< the link's latched cause and text at the end ("" = none)
   std::string error;         //!< set when the run could not start
   TelemetryStats telemetry;  //!< live telemetry counts (enabled = false: none)
 };

@@ -15,7 +15,6 @@
 //       connect_timeout_s: 2.0
 //       command_timeout_s: 1.0
 //       enable_timeout_s: 5.0
-//       feedback_stale_s: 0.1
 //       reconnect_backoff_min_s: 0.1
 //       reconnect_backoff_max_s: 2.0
 //       enable_load_kg: -1       # >= 0: EnableRobot(load)

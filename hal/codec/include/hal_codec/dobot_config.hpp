@@ -26,11 +26,13 @@ struct DobotLinkConfig {
   double servo_gain = 500.0;       //!< ServoJ `gain`, [200, 1000]
   double servo_lookahead = 50.0;   //!< ServoJ `lookahead_time` (V3) / `aheadtime` (V4), [20, 100]
   double connect_timeout_s = 2.0;  //!< per-socket connect timeout [s], (0, 60]
-  double command_timeout_s = 1.0;  //!< per dashboard request reply timeout [s], (0, 60]
+  //! Per dashboard request reply timeout [s], (0, 60]; also how long activate() waits for a
+  //! feedback frame before it reconnects a silent connection. Feedback age is the core's
+  //! feedback_timeout_s alone.
+  double command_timeout_s = 1.0;
   //! V4: every ServoJ must be acknowledged on 29999 within this [s], [0.01, 5]; else a fault.
   double servo_ack_timeout_s = 0.25;
-  double enable_timeout_s = 5.0;  //!< wait for RobotMode ENABLE after EnableRobot() [s]
-  double feedback_stale_s = 0.1;  //!< feedback older than this is a link fault [s], [0.016, 5]
+  double enable_timeout_s = 5.0;         //!< wait for RobotMode ENABLE after EnableRobot() [s]
   double reconnect_backoff_min_s = 0.1;  //!< first reconnect delay [s]
   double reconnect_backoff_max_s = 2.0;  //!< reconnect delay cap (doubles up to it) [s]
   double io_poll_interval_s = 0.001;     //!< I/O thread poll timeout [s], [0.0001, 0.01]

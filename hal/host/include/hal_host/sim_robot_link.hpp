@@ -4,8 +4,9 @@
 // read(now) advances the plant from the previous read to `now` and returns its measurement;
 // write() sets the plant's servo target. With a manual clock a whole run is a pure function of
 // its inputs and the plant seed. Fault injection hooks let tests exercise the core's fail-safe.
-// Real-time safety: construction may throw (bad plant parameters); everything else is
-// allocation-free and noexcept. Single-threaded: call everything from one thread.
+// Real-time safety: construction may throw (bad plant parameters); everything else but
+// last_error() is allocation-free and noexcept. Single-threaded: call everything from one thread
+// (no I/O thread; fault() is the current injected condition, not a latch).
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -31,17 +32,26 @@ class SimRobotLink final : public RobotLink {
   //! goes back) and copies its measurement. kOk when enabled; kNotReady (mode kDisabled, flag
   //! kFeedbackFaultNotEnabled) before activate() or after deactivate(); kDisconnected from an
   //! injected disconnect on (out is not updated); kFault from an injected alarm on (mode kError,
-  //! flag kFeedbackFaultAlarm). From an injected stale time on, returns kOk with the last
-  //! feedback unchanged (same sequence and receive time).
+  //! flag kFeedbackFaultAlarm, link_fault kRobotAlarm); kFault with link_fault
+  //! kCommandRejected after a rejected command, until the next accepted one. From an injected
+  //! stale time on, returns kOk with the last feedback unchanged (same sequence and receive
+  //! time): its age is the core's to judge.
   [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
   //! Sets the plant target; sent_time_ns = cmd.tick_time_ns. kOk; kNotReady when not enabled;
   //! kDisconnected / kFault as read(). A command with a non-finite joint, or one outside the
-  //! model's position limits, is rejected: kFault, the target is kept, and the feedback carries
-  //! kFeedbackFaultRejected until the next accepted command.
+  //! model's position limits, is rejected: kFault, the target is kept, and fault() is
+  //! kCommandRejected until the next accepted command.
   [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
                                    std::int64_t& sent_time_ns) noexcept override;
   //! Stops streaming; the plant is told to hold where it is.
   void deactivate() noexcept override;
+  //! Stops streaming as deactivate(); there is no thread to join. Idempotent.
+  void shutdown() noexcept override { deactivate(); }
+  //! The injected condition in effect: kLinkLost (disconnect), kRobotAlarm (alarm),
+  //! kCommandRejected (the last command was rejected), else kNone.
+  [[nodiscard]] LinkFault fault() const noexcept override;
+  //! A sentence for fault() (empty without one).
+  [[nodiscard]] std::string last_error() const override;
   [[nodiscard]] const char* name() const noexcept override { return "sim"; }
 
   //! From the first read/write at or after t_ns [ns], the link reports kDisconnected.

@@ -9,17 +9,19 @@
 // edge of bit 7) with the target position copied from the actual position. Then every SYNC
 // period: one RPDO per node (controlword, target position in counts), SYNC; the drives answer
 // with a TPDO (statusword, actual position, torque). Heartbeats and TPDO ages are monitored;
-// a lost heartbeat or TPDO, a drive leaving Operation Enabled or NMT Operational, an EMCY, a
-// bus-off error frame or a transport error latch a fault until activate() succeeds again.
+// a lost heartbeat or TPDO, a bus-off error frame or a transport error latch kLinkLost; a drive
+// fault or an EMCY kDriveFault; a drive leaving Operation Enabled or NMT Operational kNotEnabled
+// (hal::LinkFault; last_error() names the node and what it saw), until activate() succeeds.
 // After a fault the link keeps streaming the core's commands to the drives that still follow
 // them, so the controlled stop is executed by the healthy axes.
 //
 // Threads (Mode::kThreaded, deployment): one I/O thread owns the transport; it wakes on
 // received frames and on absolute SYNC deadlines (every sync_every_n_ticks * tick_period_s).
-// read() and write() only touch wait-free slots (platform Seqlock) and atomics.
-// Mode::kLockstep (host tests): no thread; read() receives and monitors at the tick's time,
-// every N-th write() sends the RPDOs and the SYNC, and activate() advances the world through a
-// pump callback. A run is then a pure function of its inputs.
+// read() and write() only touch the LinkRuntime's mailboxes and atomics
+// (hal_linux/link_runtime.hpp: the fault latch, mailboxes, diagnostics and I/O thread this link
+// shares with DobotTcpLink). Mode::kLockstep (host tests): no thread; read() receives and monitors
+// at the tick's time, every N-th write() sends the RPDOs and the SYNC, and activate() advances the
+// world through a pump callback. A run is then a pure function of its inputs.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -30,21 +32,6 @@
 #include "hal_codec/canopen_config.hpp"
 
 namespace cr10::hal {
-
-//! Why the link latched a fault.
-enum class CanLinkFault : std::uint8_t {
-  kNone = 0,
-  kHeartbeatLost,  //!< a node's heartbeat is older than heartbeat_timeout_s
-  kPdoTimeout,     //!< a node's TPDO is older than pdo_timeout_s
-  kDriveFault,     //!< a drive's statusword shows Fault / Fault Reaction Active
-  kDriveDisabled,  //!< a drive left Operation Enabled without a fault
-  kNmtState,       //!< a node left NMT Operational (heartbeat state) or rebooted
-  kEmergency,      //!< a node sent an EMCY with a non-zero error code
-  kBusOff,         //!< an error frame reported bus off
-  kTransport,      //!< the transport failed (interface down, peer closed)
-  kBadCommand,     //!< write() got a joint target that is non-finite or beyond the counts range
-};
-[[nodiscard]] const char* to_string(CanLinkFault f) noexcept;
 
 //! Counters; monotonic since construction. Read from any thread.
 struct CanopenLinkStats {
@@ -86,10 +73,10 @@ class CanopenLink final : public RobotLink {
   //! ("no kernel CAN support", "interface 'can0' does not exist", "link.can.<key>: ...").
   [[nodiscard]] bool init(std::string& error) override;
 
-  //! The bring-up sequence of the file comment; clears a latched fault and resets faulted
-  //! drives. Blocking (threaded: real time; lockstep: through the pump), at most
-  //! bootup_timeout_s + 48 sdo_timeout_s + bootup_timeout_s + enable_timeout_s. False with a
-  //! message naming the node, the joint and the step on failure.
+  //! The bring-up sequence of the file comment; resets faulted drives, and clears a latched
+  //! fault once every drive is in Operation Enabled. Blocking (threaded: real time; lockstep:
+  //! through the pump), at most bootup_timeout_s + 48 sdo_timeout_s + bootup_timeout_s +
+  //! enable_timeout_s. False with a message naming the node, the joint and the step on failure.
   [[nodiscard]] bool activate(std::string& error) override;
   //! Threaded: true (activate() waits for the I/O thread's bring-up through atomics). Lockstep:
   //! false (activate() pumps the transport that read() also uses).
@@ -98,9 +85,9 @@ class CanopenLink final : public RobotLink {
   //! Latest complete feedback (SI units: q from 0x6064 counts, qd from 0x606C if mapped else
   //! from successive positions, tau from 0x6077 per mille of rated torque), mode kEnable while
   //! streaming. kNoData before the first feedback; kNotReady when not activated; kDisconnected
-  //! after a heartbeat/TPDO timeout, bus off or transport failure; kFault after a drive fault,
-  //! EMCY, NMT change or bad command. Tick thread, wait-free, no allocation. Lockstep: receives
-  //! and monitors at `now_ns` first.
+  //! after a heartbeat/TPDO timeout, bus off or transport failure (kLinkLost); kFault after a
+  //! drive fault, EMCY, NMT change or bad command. Tick thread, wait-free, no allocation.
+  //! Lockstep: receives and monitors at `now_ns` first.
   [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
 
   //! Hands the command to the SYNC cycle (threaded: wait-free slot; the I/O thread sends the
@@ -117,15 +104,19 @@ class CanopenLink final : public RobotLink {
   //! "can:IFACE" (or "can:" + the transport's name).
   [[nodiscard]] const char* name() const noexcept override;
 
-  //! Stops the I/O thread and closes the transport. Idempotent; also done by the destructor.
-  void shutdown() noexcept;
+  //! Stops and joins the I/O thread; streaming ends. Idempotent; also done by the destructor,
+  //! which closes the transport.
+  void shutdown() noexcept override;
+
+  //! The latched fault (kNone when healthy). Any thread.
+  [[nodiscard]] LinkFault fault() const noexcept override;
+  //! The latched fault's text ("...: TPDO timeout ... (node 3, joint 3)"), then the last
+  //! bring-up failure if any; without a fault that failure alone (empty if none). Not the tick.
+  [[nodiscard]] std::string last_error() const override;
 
   [[nodiscard]] CanopenLinkStats stats() const noexcept;   //!< any thread
-  [[nodiscard]] CanLinkFault fault() const noexcept;       //!< latched fault; any thread
   [[nodiscard]] std::uint8_t fault_node() const noexcept;  //!< node of the fault, 0 if none
   [[nodiscard]] bool armed() const noexcept;               //!< streaming in Operation Enabled
-  //! A message describing the last fault or failure (empty if none). Main thread.
-  [[nodiscard]] std::string last_error() const;
   [[nodiscard]] const canopen::CanopenConfig& config() const noexcept;
 
  private:

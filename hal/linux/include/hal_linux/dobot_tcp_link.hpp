@@ -6,10 +6,12 @@
 // frame every 8 ms. ServoJ is streamed in degrees with `t` equal to its send period.
 //
 // Threads: one I/O thread (poll loop on non-blocking sockets with TCP_NODELAY) receives feedback,
-// frames replies, sends ServoJ and reconnects with backoff. read() and write() only touch
-// wait-free slots (platform Seqlock) and atomics. A link fault latches: read() and write() report
-// kDisconnected/kFault until activate() succeeds again. fault() and last_error() agree: once a
-// cause is visible, last_error() describes that cause.
+// frames replies, sends ServoJ and reconnects with backoff. read() and write() only touch the
+// LinkRuntime's mailboxes and atomics (hal_linux/link_runtime.hpp: the fault latch, mailboxes,
+// diagnostics and I/O thread this link shares with CanopenLink). A link fault latches: read() and
+// write() report kDisconnected/kFault until activate() succeeds again. The link never judges the
+// feedback's age (the core does); a closed or failed socket latches kLinkLost at once, and
+// activate() reconnects a connection that delivers no feedback frame.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -41,22 +43,6 @@ struct DobotLinkStats {
   std::uint64_t link_faults = 0;          //!< faults latched
 };
 
-//! Why the link latched a fault.
-enum class LinkFault : std::uint8_t {
-  kNone = 0,
-  kConnectionLost,   //!< a socket closed or failed
-  kFeedbackStale,    //!< no feedback frame for feedback_stale_s
-  kServoRejected,    //!< the controller answered a ServoJ with an error
-  kRobotError,       //!< the robot reported an alarm / error / collision mode while armed
-  kBadCommand,       //!< write() got a non-finite joint target
-  kNotTcpMode,       //!< `Control Mode Is Not Tcp` while streaming
-  kServoAckMissing,  //!< V4: a ServoJ got no reply within servo_ack_timeout_s (reconnects)
-  kGarbageReply,     //!< a reply on the motion channel was no reply at all (reconnects)
-};
-
-//! Short name of a fault ("connection-lost", ...).
-[[nodiscard]] const char* to_string(LinkFault f) noexcept;
-
 //! RobotLink to a CR10 controller (or DobotControllerSim) over TCP/IP.
 class DobotTcpLink final : public RobotLink {
  public:
@@ -70,20 +56,22 @@ class DobotTcpLink final : public RobotLink {
   //! starts the I/O thread. Main thread. Returns false with a message on failure.
   [[nodiscard]] bool init(std::string& error) override;
 
-  //! Waits for the connection (reconnecting if needed), sends ClearError() and EnableRobot(),
-  //! waits until RobotMode() is ENABLE (5) or RUNNING (7) within enable_timeout_s and a fresh
-  //! feedback frame arrived, then clears a latched fault and arms ServoJ streaming. Main thread,
-  //! blocking. Returns false with a message ("... Control Mode Is Not Tcp ...", error code and
-  //! meaning, timeout) on failure.
+  //! Waits for the connection (reconnecting if needed, also when the open connection delivers
+  //! no feedback frame within command_timeout_s), sends ClearError() and EnableRobot(), waits
+  //! until RobotMode() is ENABLE (5) or RUNNING (7) within enable_timeout_s and a fresh feedback
+  //! frame arrived, then clears a latched fault and arms ServoJ streaming. Main thread or the
+  //! activation thread, blocking. Returns false with a message ("... Control Mode Is Not Tcp ...",
+  //! error code and meaning, timeout) on failure.
   [[nodiscard]] bool activate(std::string& error) override;
   //! True: activate() waits on the network; it shares only atomics and the dashboard with
   //! read()/write(), so the run loop re-activates on its activation thread.
   [[nodiscard]] bool activation_blocks() const noexcept override { return true; }
 
-  //! Latest feedback (SI units; q from QActual, qd from QDActual, tau from MActual). Tick thread.
+  //! Latest feedback (SI units; q from QActual, qd from QDActual, tau from MActual) with its
+  //! receive time (CLOCK_MONOTONIC [ns]; its age is the core's to judge). Tick thread.
   //! kNoData before the first frame, kNotReady when the robot is not enabled, kDisconnected /
-  //! kFault after a latched link / robot fault or when the newest frame is older than
-  //! feedback_stale_s at `now_ns` (CLOCK_MONOTONIC [ns]). Wait-free, no allocation.
+  //! kFault after a latched fault (a robot alarm or a mode that leaves ENABLE/RUNNING while armed
+  //! latches kRobotAlarm / kNotEnabled here). Wait-free, no allocation.
   [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
 
   //! Publishes the tick's command to the I/O thread (wait-free slot). cmd.tick_time_ns must be
@@ -100,7 +88,15 @@ class DobotTcpLink final : public RobotLink {
   [[nodiscard]] const char* name() const noexcept override;
 
   //! Stops the I/O thread and closes the sockets. Idempotent; also done by the destructor.
-  void shutdown() noexcept;
+  void shutdown() noexcept override;
+
+  //! The latched fault (kNone when healthy). Any thread.
+  [[nodiscard]] LinkFault fault() const noexcept override;
+
+  //! The latched fault's text (the cause's own message, or its description when it was latched
+  //! by read()/write(), which cannot allocate), with the connection error if there is one;
+  //! without a fault, the last connection error (empty if none). Any thread except the tick.
+  [[nodiscard]] std::string last_error() const override;
 
   //! Sends one dashboard request `command` (e.g. "RobotMode()") and waits for its reply (framed,
   //! without ';') up to command_timeout_s. Main thread, blocking. Returns false with a message on
@@ -109,14 +105,6 @@ class DobotTcpLink final : public RobotLink {
 
   //! Counters. Any thread.
   [[nodiscard]] DobotLinkStats stats() const noexcept;
-
-  //! The latched fault (kNone when healthy). Any thread.
-  [[nodiscard]] LinkFault fault() const noexcept;
-
-  //! The latched fault's text (the cause's own message, or its description when it was latched
-  //! by read()/write(), which cannot allocate), with the connection error if there is one;
-  //! without a fault, the last connection error (empty if none). Any thread except the tick.
-  [[nodiscard]] std::string last_error() const;
 
   //! Copies the newest decoded feedback frame (protocol units). False before the first frame.
   bool latest_frame(dobot::FeedbackFrame& out) const noexcept;
