@@ -1,5 +1,7 @@
-# cr10-teleop configuration. Every key is optional (the defaults are the values written here);
-# unknown keys, wrong types and out-of-range values are errors that name the key path.
+# cr10-teleop configuration. Every key is optional; the values written here are the defaults,
+# except where a comment says "default:". Every key's type, default, range, unit and meaning:
+# docs/configuration.md (generated from the parameter tables the loader uses).
+# Unknown keys, wrong types and out-of-range values are errors that name the key path.
 # Units: SI (m, s, rad); joystick commands are unitless in [-1, 1].
 
 # The CR10 model (chain, inertials, limits): a file holding a `model:` section, relative to this
@@ -54,8 +56,8 @@ task:
 
 ik:
   lambda_min: 0.001          # DLS damping far from singularities
-  lambda_max: 0.06           # DLS damping at a singularity
-  sigma_threshold: 0.08      # smallest singular value below which the damping rises
+  lambda_max: 0.06           # DLS damping at a singularity (default: 0.05)
+  sigma_threshold: 0.08      # smallest singular value below which the damping rises (default: 0.05)
 
 workspace:                   # axis-aligned box for the TCP in base_link [m]
   min_m: [-1.1, -1.1, 0.05]
@@ -65,7 +67,6 @@ workspace:                   # axis-aligned box for the TCP in base_link [m]
 safety:
   tracking_error_max_rad: 0.2      # |q_measured - q_commanded| beyond this -> FAULT [rad]
   feedback_range_margin_rad: 0.02  # measured q may exceed the limits by this [rad]
-  stop_speed_radps: 0.0001         # below this the arm counts as stopped [rad/s]
 
 start:                       # start pose of the simulated CR10 (flange at 0.60, -0.19, 0.45 m,
   q_rad: [0.0, 0.0785, -2.0532, 0.4039, 1.5708, 0.0]   # tool pointing down)

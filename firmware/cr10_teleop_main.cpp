@@ -5,6 +5,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <sstream>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +14,7 @@
 #include "app/preflight.hpp"
 #include "app/runner.hpp"
 #include "config/argument_checks.hpp"
+#include "config/parameters.hpp"
 #include "config/teleop_config.hpp"
 
 namespace {
@@ -125,12 +127,24 @@ int main(int argc, char** argv) {
   bool check = false;
   cli.add_flag("--check", check,
                "preflight: check real-time privileges, kernel, joystick, robot link and "
-               "configuration for the other options given, print a table and exit (0 = ready)");
+               "configuration for the other options given, print a table and the parameters "
+               "the configuration sets away from their defaults, and exit (0 = ready)");
+  bool print_parameters = false;
+  cli.add_flag("--print-parameters", print_parameters,
+               "print every configuration parameter (type, default, range, unit, meaning) as the "
+               "Markdown of docs/configuration.md and exit");
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = cli.exit(e);
     return code == 0 ? 0 : 2;  // --help: 0; bad arguments: 2
+  }
+
+  if (print_parameters) {
+    std::ostringstream out;
+    cr10::config::write_parameter_docs(out);
+    std::fputs(out.str().c_str(), stdout);
+    return 0;
   }
 
   if (check) {
@@ -144,6 +158,19 @@ int main(int argc, char** argv) {
     std::fprintf(stdout, "cr10-teleop preflight: joystick %s, link %s\n", joystick_spec.c_str(),
                  link_spec.c_str());
     report.print(stdout);
+    if (!config_path.empty()) {
+      // The values this file sets away from the documented defaults (docs/configuration.md);
+      // an invalid file is already reported by the table above.
+      try {
+        std::ostringstream changed;
+        cr10::config::write_changed_parameters(changed,
+                                               cr10::config::load_teleop_config(config_path));
+        const std::string text = changed.str();
+        std::fprintf(stdout, "parameters away from their defaults: %s\n%s",
+                     text.empty() ? "none" : "", text.c_str());
+      } catch (const std::exception&) {
+      }
+    }
     return report.ok() ? 0 : 1;
   }
 

@@ -198,28 +198,39 @@ double inverse_iteration(const Ldlt6& chol, Vec6& x, int iterations, double boun
 
 }  // namespace
 
+// Ranges: the `ik` and `task` tables of the configuration (docs/configuration.md).
 const char* DlsParams::validate() const noexcept {
-  if (!std::isfinite(lambda_min) || !std::isfinite(lambda_max) || !std::isfinite(sigma_threshold)) {
-    return "DLS parameters must be finite";
+  const auto in = [](double v, double lo, double hi) {
+    return std::isfinite(v) && v >= lo && v <= hi;
+  };
+  if (!in(lambda_min, 0.0, 1.0)) {
+    return "lambda_min must be in [0, 1]";
   }
-  if (lambda_min < 0.0) {
-    return "lambda_min must be >= 0";
+  if (!in(lambda_max, 1e-6, 1.0)) {
+    return "lambda_max must be in [1e-06, 1]";
   }
-  if (!(lambda_max > 0.0) || lambda_max < lambda_min) {
-    return "lambda_max must be > 0 and >= lambda_min";
+  if (lambda_max < lambda_min) {
+    return "lambda_max must be >= lambda_min";
   }
-  if (!(sigma_threshold > 0.0)) {
-    return "sigma_threshold must be > 0";
+  if (!in(sigma_threshold, 1e-6, 1.0)) {
+    return "sigma_threshold must be in [1e-06, 1]";
   }
   return nullptr;
 }
 
 const char* PlanarTaskParams::validate() const noexcept {
-  const double v[] = {k_pos_per_s, k_rot_per_s, max_correction_mps, max_correction_radps};
-  for (const double x : v) {
-    if (!std::isfinite(x) || x < 0.0) {
-      return "planar task gains and caps must be finite and >= 0";
-    }
+  const auto in = [](double v, double hi) { return std::isfinite(v) && v >= 0.0 && v <= hi; };
+  if (!in(k_pos_per_s, 100.0)) {
+    return "hold_k_pos_per_s (k_pos_per_s) must be in [0, 100] 1/s";
+  }
+  if (!in(k_rot_per_s, 100.0)) {
+    return "hold_k_rot_per_s (k_rot_per_s) must be in [0, 100] 1/s";
+  }
+  if (!in(max_correction_mps, 1.0)) {
+    return "hold_max_correction_mps (max_correction_mps) must be in [0, 1] m/s";
+  }
+  if (!in(max_correction_radps, 3.0)) {
+    return "hold_max_correction_radps (max_correction_radps) must be in [0, 3] rad/s";
   }
   return nullptr;
 }

@@ -361,15 +361,25 @@ std::uint32_t JointLimiter::limited(const Vec6& target, const Vec6& a_target, co
   return flags;
 }
 
+// Ranges: the `workspace` table of the configuration (docs/configuration.md).
 const char* WorkspaceBox::validate() const noexcept {
   if (!min_m.allFinite() || !max_m.allFinite() || !std::isfinite(margin_m)) {
     return "workspace box must be finite";
   }
+  if (min_m.minCoeff() < -3.0 || min_m.maxCoeff() > 2.9) {
+    return "workspace min_m must be in [-3, 2.9] m on every axis";
+  }
+  if (max_m.minCoeff() < -2.9 || max_m.maxCoeff() > 3.0) {
+    return "workspace max_m must be in [-2.9, 3] m on every axis";
+  }
   if ((max_m - min_m).minCoeff() <= 0.0) {
     return "workspace box needs min < max on every axis";
   }
-  if (margin_m < 0.0 || 2.0 * margin_m >= (max_m - min_m).minCoeff()) {
-    return "workspace margin must be >= 0 and less than half the smallest side";
+  if (margin_m < 0.0 || margin_m > 0.5) {
+    return "workspace margin_m must be in [0, 0.5] m";
+  }
+  if (2.0 * margin_m >= (max_m - min_m).minCoeff()) {
+    return "workspace margin must be less than half the smallest side";
   }
   return nullptr;
 }

@@ -28,10 +28,6 @@ bool in_range(double v, double lo, double hi) noexcept {
   return finite(v) && v >= lo && v <= hi;
 }
 
-bool in_open_closed(double v, double lo, double hi) noexcept {
-  return finite(v) && v > lo && v <= hi;
-}
-
 // Scales (x, y) down to length max_len if longer. @return true if it did.
 bool cap_vector(double& x, double& y, double max_len) noexcept {
   const double len = std::hypot(x, y);
@@ -60,26 +56,27 @@ const char* PathParams::validate() const noexcept {
   if (plan != PathPlan::kBareLaw && plan != PathPlan::kHorizon) {
     return "plan: not a known path plan";
   }
-  if (!in_open_closed(lag_max_m, 0.0, kPathLagLimitM)) {
-    return "lag_max_m: must be in (0, 0.2] m";
+  // Ranges: the `path` table of the configuration (docs/configuration.md), closed intervals.
+  if (!in_range(lag_max_m, 1e-4, kPathLagLimitM)) {
+    return "lag_max_m: must be in [0.0001, 0.2] m";
   }
-  if (!in_open_closed(lag_max_s, 0.0, 2.0)) {
-    return "lag_max_s: must be in (0, 2] s";
+  if (!in_range(lag_max_s, 1e-3, 2.0)) {
+    return "lag_max_s: must be in [0.001, 2] s";
   }
   if (!in_range(window_m, 4.0 * kH, kPathWindowLimitM)) {
     return "window_m: must be in [0.002, 0.05] m";
   }
-  if (!in_open_closed(speed_max_mps, 0.0, 2.0)) {
-    return "speed_max_mps: must be in (0, 2] m/s";
+  if (!in_range(speed_max_mps, 1e-3, 2.0)) {
+    return "speed_max_mps: must be in [0.001, 2] m/s";
   }
-  if (!in_open_closed(accel_max_mps2, 0.0, 50.0)) {
-    return "accel_max_mps2: must be in (0, 50] m/s^2";
+  if (!in_range(accel_max_mps2, 1e-3, 50.0)) {
+    return "accel_max_mps2: must be in [0.001, 50] m/s^2";
   }
-  if (!in_open_closed(jerk_max_mps3, 0.0, 5000.0)) {
-    return "jerk_max_mps3: must be in (0, 5000] m/s^3";
+  if (!in_range(jerk_max_mps3, 1e-3, 5000.0)) {
+    return "jerk_max_mps3: must be in [0.001, 5000] m/s^3";
   }
-  if (!in_open_closed(accel_normal_max_mps2, 0.0, 100.0)) {
-    return "accel_normal_max_mps2: must be in (0, 100] m/s^2";
+  if (!in_range(accel_normal_max_mps2, 1e-3, 100.0)) {
+    return "accel_normal_max_mps2: must be in [0.001, 100] m/s^2";
   }
   if (!in_range(brake_fraction, 0.2, 0.9)) {
     return "brake_fraction: must be in [0.2, 0.9]";
@@ -90,39 +87,50 @@ const char* PathParams::validate() const noexcept {
   if (!in_range(k_pos_per_s, 0.0, 50.0)) {
     return "k_pos_per_s: must be in [0, 50] 1/s";
   }
-  if (!in_open_closed(feedback_max_mps, 0.0, 1.0)) {
-    return "feedback_max_mps: must be in (0, 1] m/s";
+  if (!in_range(feedback_max_mps, 1e-4, 1.0)) {
+    return "feedback_max_mps: must be in [0.0001, 1] m/s";
   }
   if (!in_range(tau_k_s, 0.1, 20.0)) {
     return "tau_k_s: must be in [0.1, 20] s";
   }
-  if (!finite(curvature_min_per_m) || !(curvature_min_per_m > 0.0)) {
-    return "curvature_min_per_m: must be > 0 1/m";
+  if (!in_range(curvature_min_per_m, 1e-6, 1e5)) {
+    return "curvature_min_per_m: must be in [1e-06, 1e+05] 1/m";
   }
-  if (!finite(curvature_max_per_m) || !(curvature_max_per_m > curvature_min_per_m) ||
-      curvature_max_per_m > 1.0e6) {
-    return "curvature_max_per_m: must be in (curvature_min_per_m, 1e6] 1/m";
+  if (!in_range(curvature_max_per_m, 1e-5, 1e6)) {
+    return "curvature_max_per_m: must be in [1e-05, 1e+06] 1/m";
+  }
+  if (!(curvature_max_per_m > curvature_min_per_m)) {
+    return "curvature_max_per_m: must be > curvature_min_per_m";
+  }
+  if (!in_range(curvature_ref_per_m, 1e-6, 1e6)) {
+    return "curvature_ref_per_m: must be in [1e-06, 1e+06] 1/m";
   }
   if (!in_range(curvature_ref_per_m, curvature_min_per_m, curvature_max_per_m)) {
     return "curvature_ref_per_m: must be in [curvature_min_per_m, curvature_max_per_m]";
   }
-  if (!in_open_closed(ref_prior_m, 0.0, 10.0)) {
-    return "ref_prior_m: must be in (0, 10] m";
+  if (!in_range(ref_prior_m, 1e-4, 10.0)) {
+    return "ref_prior_m: must be in [0.0001, 10] m";
   }
-  if (!in_open_closed(deadband_mps, 0.0, 0.1)) {
-    return "deadband_mps: must be in (0, 0.1] m/s";
+  if (!in_range(deadband_mps, 1e-6, 0.1)) {
+    return "deadband_mps: must be in [1e-06, 0.1] m/s";
   }
-  if (!in_open_closed(input_limit_mps, deadband_mps, 2.0)) {
-    return "input_limit_mps: must be in (deadband_mps, 2] m/s";
+  if (!in_range(input_limit_mps, 1e-3, 2.0)) {
+    return "input_limit_mps: must be in [0.001, 2] m/s";
   }
-  if (!in_open_closed(position_limit_m, 0.0, 100.0)) {
-    return "position_limit_m: must be in (0, 100] m";
+  if (!(input_limit_mps > deadband_mps)) {
+    return "input_limit_mps: must be > deadband_mps";
   }
-  if (!finite(dt_min_s) || !(dt_min_s > 0.0)) {
-    return "dt_min_s: must be > 0 s";
+  if (!in_range(position_limit_m, 1e-3, 100.0)) {
+    return "position_limit_m: must be in [0.001, 100] m";
   }
-  if (!finite(dt_max_s) || !(dt_max_s > dt_min_s) || dt_max_s > 0.1) {
-    return "dt_max_s: must be in (dt_min_s, 0.1] s";
+  if (!in_range(dt_min_s, 1e-6, 0.05)) {
+    return "dt_min_s: must be in [1e-06, 0.05] s";
+  }
+  if (!in_range(dt_max_s, 1e-3, 0.1)) {
+    return "dt_max_s: must be in [0.001, 0.1] s";
+  }
+  if (!(dt_max_s > dt_min_s)) {
+    return "dt_max_s: must be > dt_min_s";
   }
   if (!in_range(period_s, dt_min_s, dt_max_s)) {
     return "period_s: must be in [dt_min_s, dt_max_s]";

@@ -41,6 +41,11 @@ bool finite(T v) noexcept {
   return std::isfinite(v);
 }
 
+template <typename T>
+bool in_range(T v, T lo, T hi) noexcept {
+  return finite(v) && v >= lo && v <= hi;
+}
+
 }  // namespace
 
 template <typename T>
@@ -49,57 +54,66 @@ const char* ShapingParams<T>::validate() const noexcept {
       mode != ShapingMode::kHumanized && mode != ShapingMode::kPath) {
     return "mode: not a known shaping mode";
   }
-  if (!finite(alpha) || !(alpha > T(0)) || alpha > T(1)) {
-    return "alpha: must be in (0, 1]";
+  // Ranges: the `shaping` table of the configuration (docs/configuration.md), closed intervals.
+  if (!in_range(alpha, T(1e-4), T(1))) {
+    return "alpha: must be in [0.0001, 1]";
   }
-  if (!finite(accel_tau_s) || accel_tau_s < T(0) || accel_tau_s > T(0.5)) {
+  if (!in_range(accel_tau_s, T(0), T(0.5))) {
     return "accel_tau_s: must be in [0, 0.5] s";
   }
-  if (!finite(deadband) || !(deadband > T(0)) || !(deadband < T(1))) {
-    return "deadband: must be in (0, 1) units/s";
+  if (!in_range(deadband, T(1e-6), T(0.99))) {
+    return "deadband: must be in [1e-06, 0.99] units/s";
   }
-  if (!finite(curvature_min) || !(curvature_min > T(0))) {
-    return "curvature_min: must be > 0 1/unit";
+  if (!in_range(curvature_min, T(1e-6), T(1e5))) {
+    return "curvature_min: must be in [1e-06, 1e+05] 1/unit";
   }
-  if (!finite(curvature_max) || !(curvature_max > curvature_min)) {
-    return "curvature_max: must be finite and > curvature_min";
+  if (!in_range(curvature_max, T(1e-5), T(1e6))) {
+    return "curvature_max: must be in [1e-05, 1e+06] 1/unit";
   }
-  if (!finite(curvature_ref) || curvature_ref < curvature_min || curvature_ref > curvature_max) {
+  if (!(curvature_max > curvature_min)) {
+    return "curvature_max: must be > curvature_min";
+  }
+  if (!in_range(curvature_ref, T(1e-6), T(1e6))) {
+    return "curvature_ref: must be in [1e-06, 1e+06] 1/unit";
+  }
+  if (curvature_ref < curvature_min || curvature_ref > curvature_max) {
     return "curvature_ref: must be in [curvature_min, curvature_max]";
   }
-  if (!finite(tau_ref_s) || !(tau_ref_s >= T(0.5)) || tau_ref_s > T(100)) {
+  if (!in_range(tau_ref_s, T(0.5), T(100))) {
     return "tau_ref_s: must be in [0.5, 100] s";
   }
-  if (!finite(ref_prior_path_units) || !(ref_prior_path_units > T(0)) ||
-      ref_prior_path_units > T(100)) {
-    return "ref_prior_path_units: must be in (0, 100] units";
+  if (!in_range(ref_prior_path_units, T(1e-3), T(100))) {
+    return "ref_prior_path_units: must be in [0.001, 100] units";
   }
-  if (!finite(gain_min) || !(gain_min > T(0)) || gain_min > T(1)) {
-    return "gain_min: must be in (0, 1]";
+  if (!in_range(gain_min, T(1e-3), T(1))) {
+    return "gain_min: must be in [0.001, 1]";
   }
-  if (!finite(gain_max) || gain_max < T(1) || gain_max > T(10)) {
+  if (!in_range(gain_max, T(1), T(10))) {
     return "gain_max: must be in [1, 10]";
   }
-  if (!finite(gain_rate_max) || !(gain_rate_max > T(0))) {
-    return "gain_rate_max: must be > 0 1/s";
+  if (!in_range(gain_rate_max, T(1e-3), T(1e4))) {
+    return "gain_rate_max: must be in [0.001, 10000] 1/s";
   }
-  if (!finite(gain_accel_max) || gain_accel_max < T(0)) {
-    return "gain_accel_max: must be >= 0 1/s^2";
+  if (!in_range(gain_accel_max, T(0), T(1e6))) {
+    return "gain_accel_max: must be in [0, 1e+06] 1/s^2";
   }
-  if (!finite(speed_max) || !(speed_max > T(0))) {
-    return "speed_max: must be > 0 units/s";
+  if (!in_range(speed_max, T(1e-3), T(100))) {
+    return "speed_max: must be in [0.001, 100] units/s";
   }
-  if (!finite(tau_k_s) || tau_k_s < T(0) || tau_k_s > T(10)) {
+  if (!in_range(tau_k_s, T(0), T(10))) {
     return "tau_k_s: must be in [0, 10] s";
   }
-  if (!finite(dt_min_s) || !(dt_min_s > T(0))) {
-    return "dt_min_s: must be > 0 s";
+  if (!in_range(dt_min_s, T(1e-6), T(0.5))) {
+    return "dt_min_s: must be in [1e-06, 0.5] s";
   }
-  if (!finite(dt_max_s) || !(dt_max_s > dt_min_s) || dt_max_s > T(1)) {
-    return "dt_max_s: must be in (dt_min_s, 1] s";
+  if (!in_range(dt_max_s, T(1e-5), T(1))) {
+    return "dt_max_s: must be in [1e-05, 1] s";
   }
-  if (!finite(input_limit) || !(input_limit > T(0)) || input_limit > T(100)) {
-    return "input_limit: must be in (0, 100] units/s";
+  if (!(dt_max_s > dt_min_s)) {
+    return "dt_max_s: must be > dt_min_s";
+  }
+  if (!in_range(input_limit, T(1e-3), T(100))) {
+    return "input_limit: must be in [0.001, 100] units/s";
   }
   return nullptr;
 }

@@ -1,6 +1,7 @@
 # firmware_config: YAML configuration loading (the only user of yaml-cpp) and checks of command-line values. Uses control and firmware_core (for CoreConfig).
 add_library(firmware_config STATIC
   src/yaml_reader.cpp
+  src/parameters.cpp
   src/model_config.cpp
   src/teleop_config.cpp
   src/gamepad_config.cpp

@@ -289,7 +289,7 @@ int check(const CheckOptions& o) {
       ++fault_kinds[causes];
     }
     if (fault_row >= 0 && !at_rest_since_fault) {
-      if (speed * 1.0 <= 0.0 + 1e-12 || speed < cfg.core.stop_speed_radps) {
+      if (speed * 1.0 <= 0.0 + 1e-12 || speed < cr10::control::JointLimiter::kStoppedSpeed_radps) {
         at_rest_since_fault = true;
         ++stops;
         longest_stop_s =

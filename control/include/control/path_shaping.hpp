@@ -66,7 +66,8 @@ enum PathFlag : std::uint32_t {
   kPathFeedbackLimited = 1u << 15,   //!< position feedback capped at feedback_max_mps
 };
 
-//! Parameters of the path shaper. Defaults are the product defaults; validate() checks ranges.
+//! Parameters of the path shaper. Defaults are the product defaults; validate() checks the ranges
+//! of the configuration's `path` table (docs/configuration.md), closed intervals.
 //!
 //! Lag defaults: 60 mm and 0.375 s (60 mm at the study's 0.16 m/s), chosen from the closed-loop
 //! table in docs/evaluation.md ("Mode path: lag against beta"): the smallest bound that puts the
@@ -76,9 +77,9 @@ struct PathParams {
   //! Speed plan along the path. kBareLaw: measured closer to -1/3 than kHorizon at 50 mm/0.3 s
   //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
   PathPlan plan = PathPlan::kBareLaw;
-  //! Reference never more than this arc length behind the operator point [m], (0, 0.2].
+  //! Reference never more than this arc length behind the operator point [m], [1e-4, 0.2].
   double lag_max_m = 0.06;
-  //! ... nor more than this operator-motion time behind [s], (0, 2]: the reference is at most
+  //! ... nor more than this operator-motion time behind [s], [1e-3, 2]: the reference is at most
   //! where the operator was lag_max_s of stick motion ago. A centred stick stops that clock, so
   //! finishing the buffer after a stop is bounded by lag_max_m and the braking, not by this.
   double lag_max_s = 0.375;
@@ -86,10 +87,10 @@ struct PathParams {
   //! between the chords over window/2 behind and ahead of a sample, divided by window/2 (exact on
   //! a circle). Smaller than the tightest study radius (7 mm, sine peaks) times 1.5.
   double window_m = 0.01;
-  double speed_max_mps = 0.3;   //!< tangential speed cap of the reference [m/s], (0, 2]
-  double accel_max_mps2 = 3.0;  //!< tangential acceleration bound [m/s^2], (0, 50]
-  double jerk_max_mps3 = 60.0;  //!< tangential jerk bound [m/s^3], (0, 5000]
-  //! Normal (centripetal) acceleration bound, v^2*C, with look-ahead braking [m/s^2], (0, 100].
+  double speed_max_mps = 0.3;   //!< tangential speed cap of the reference [m/s], [1e-3, 2]
+  double accel_max_mps2 = 3.0;  //!< tangential acceleration bound [m/s^2], [1e-3, 50]
+  double jerk_max_mps3 = 60.0;  //!< tangential jerk bound [m/s^3], [1e-3, 5000]
+  //! Normal (centripetal) acceleration bound, v^2*C, with look-ahead braking [m/s^2], [1e-3, 100].
   //! Only cusps and corners reach it; the study shapes need at most 1.5 m/s^2 under the law.
   double accel_normal_max_mps2 = 5.0;
   //! Fraction of accel_max_mps2 the guards plan to brake with [-], [0.2, 0.9]: the rest is
@@ -99,29 +100,31 @@ struct PathParams {
   //! limits) [s], [0.004, 0.2].
   double tau_v_s = 0.02;
   double k_pos_per_s = 10.0;       //!< position feedback gain to the reference [1/s], [0, 50]
-  double feedback_max_mps = 0.05;  //!< cap of the feedback term [m/s], (0, 1]
+  double feedback_max_mps = 0.05;  //!< cap of the feedback term [m/s], [1e-4, 1]
   //! Forgetting time constant of K, in operator-motion time [s], [0.1, 20]. K = sum(C^(1/3)*ds)
   //! / sum(dt) over the operator's recent path, so the law takes the operator's time over it.
   //! Also the time constant of the speed level s_bar that weighs the prior.
   double tau_k_s = 2.0;
   //! Prior of K at a stroke start, as the curvature C_ref with K = s_bar*C_ref^(1/3) [1/m],
-  //! [curvature_min, curvature_max]. 8.39 1/m: the arc mean of C^(1/3), cubed, of the study's
-  //! Ellipse 1 (0.13 x 0.065 m).
+  //! [1e-6, 1e6] and [curvature_min, curvature_max]. 8.39 1/m: the arc mean of C^(1/3), cubed, of
+  //! the study's Ellipse 1 (0.13 x 0.065 m).
   double curvature_ref_per_m = 8.39;
-  //! Path the prior is worth at a stroke start [m], (0, 10], forgotten with tau_k_s.
+  //! Path the prior is worth at a stroke start [m], [1e-4, 10], forgotten with tau_k_s.
   double ref_prior_m = 0.1;
-  //! Clamp of C [1/m], 0 < min < max. min bounds the law's speed on straight parts.
+  //! Clamp of C [1/m], min in [1e-6, 1e5], max in [1e-5, 1e6], min < max. min bounds the law's
+  //! speed on straight parts.
   double curvature_min_per_m = 1.0;
   double curvature_max_per_m = 1000.0;
-  //! |v_op| below this is a centred stick [m/s], (0, 0.1]: 0.02 stick units at K_v = 0.2 m/s.
+  //! |v_op| below this is a centred stick [m/s], [1e-6, 0.1]: 0.02 stick units at K_v = 0.2 m/s.
   double deadband_mps = 0.004;
-  //! |v_op| per axis beyond this is rejected [m/s], (0, 2].
+  //! |v_op| per axis beyond this is rejected [m/s], [1e-3, 2], > deadband_mps.
   double input_limit_mps = 1.0;
-  //! |p_cmd| per axis beyond this is rejected [m], (0, 100].
+  //! |p_cmd| per axis beyond this is rejected [m], [1e-3, 100].
   double position_limit_m = 5.0;
   //! Nominal tick [s], [dt_min_s, dt_max_s]; validate() checks k_pos*dt and the buffer with it.
   double period_s = 0.008;
-  //! dt guard [s], 0 < dt_min_s < dt_max_s <= 0.1; dt outside is clamped (kPathDtClamped).
+  //! dt guard [s], dt_min_s in [1e-6, 0.05], dt_max_s in [1e-3, 0.1], dt_min_s < dt_max_s; dt
+  //! outside is clamped (kPathDtClamped).
   double dt_min_s = 0.0005;
   double dt_max_s = 0.05;
 

@@ -43,7 +43,8 @@ enum ShapingFlag : std::uint32_t {
   kShapeGainAccelLimited = 1u << 7,  //!< gain rate change limited by gain_accel_max
 };
 
-//! Parameters of the shaper. Defaults are the product defaults; ranges are checked by validate().
+//! Parameters of the shaper. Defaults are the product defaults; validate() checks the ranges of
+//! the configuration's `shaping` table (docs/configuration.md), closed intervals.
 //!
 //! Choice of curvature_ref (C_ref, where the gain is 1): the reference stroke is the bundled
 //! constant-speed ellipse (semi-axes 0.4 x 0.2 units, 3 s per loop, so 0.646 units/s). In
@@ -58,7 +59,7 @@ enum ShapingFlag : std::uint32_t {
 template <typename T>
 struct ShapingParams {
   ShapingMode mode = ShapingMode::kHumanized;  //!< law selector
-  //! EMA factor of the acceleration estimate, (0, 1]; per sample (0.15 at 4 ms is a 23 ms lag).
+  //! EMA factor of the acceleration estimate, [1e-4, 1]; per sample (0.15 at 4 ms is a 23 ms lag).
   //! Used only when accel_tau_s is 0 (the published estimator).
   T alpha = T(0.15);
   //! Time constant of each of the two equal first-order sections of the critically damped
@@ -66,13 +67,15 @@ struct ShapingParams {
   //! Stated in seconds, so it does not depend on the tick. At 8-12 Hz operator tremor it
   //! attenuates the acceleration by 1 + (2 pi f tau)^2 (0.04 s: 7x at 10 Hz, 0.08 s delay).
   T accel_tau_s = T(0.04);
-  //! |V| below this gives zero output and resets the state [units/s], (0, 1).
+  //! |V| below this gives zero output and resets the state [units/s], [1e-6, 0.99].
   T deadband = T(0.02);
-  //! Clamp of the curvature estimate [1/unit], 0 < min < ref < max. min bounds the gain on
-  //! straight strokes and at inflections, max bounds it in cusps and reversals.
+  //! Clamp of the curvature estimate [1/unit], min in [1e-6, 1e5], max in [1e-5, 1e6], min < max.
+  //! min bounds the gain on straight strokes and at inflections, max bounds it in cusps and
+  //! reversals.
   T curvature_min = T(0.05);
   T curvature_max = T(1000);
-  //! C_ref: curvature at which the gain is 1 [1/unit], inside [curvature_min, curvature_max].
+  //! C_ref: curvature at which the gain is 1 [1/unit], [1e-6, 1e6] and inside
+  //! [curvature_min, curvature_max].
   T curvature_ref = T(2.27);
   //! Adapt C_ref to the stroke (humanized mode only): C_ref = (mean over arc length of the law's
   //! C^(-1/2))^(-2), a running estimate forgetting with tau_ref_s, so the mean gain stays 1 for
@@ -81,24 +84,26 @@ struct ShapingParams {
   bool curvature_ref_adaptive = true;
   //! Forgetting time constant of the adaptive C_ref [s], [0.5, 100].
   T tau_ref_s = T(4);
-  //! Path the configured curvature_ref is worth at the start of a stroke [units], (0, 100].
+  //! Path the configured curvature_ref is worth at the start of a stroke [units], [1e-3, 100].
   T ref_prior_path_units = T(1);
-  //! Clamp of the gain g = |V_out|/|V| [-], 0 < gain_min <= 1 <= gain_max <= 10.
+  //! Clamp of the gain g = |V_out|/|V| [-], gain_min in [1e-3, 1], gain_max in [1, 10].
   T gain_min = T(0.25);
   T gain_max = T(2.5);
-  //! Maximum |dg/dt| [1/s], > 0. A released stick is never delayed by it (zero input -> zero).
+  //! Maximum |dg/dt| [1/s], [1e-3, 1e4]. A released stick is never delayed by it (zero input ->
+  //! zero).
   T gain_rate_max = T(25);
-  //! Maximum |d2g/dt2| [1/s^2], >= 0; 0 -> off. Bounds the sign changes of dg/dt that a rate
+  //! Maximum |d2g/dt2| [1/s^2], [0, 1e6]; 0 -> off. Bounds the sign changes of dg/dt that a rate
   //! limit alone lets through. Never delays a stop either.
   T gain_accel_max = T(0);
-  //! Output speed cap [units/s], > 0.
+  //! Output speed cap [units/s], [1e-3, 100].
   T speed_max = T(2);
   //! Time constant of the operator speed level s_bar [s], [0, 10]; 0 -> s_bar = |V|.
   T tau_k_s = T(1);
-  //! dt guard [s], 0 < dt_min_s < dt_max_s <= 1; dt outside is clamped (flag kShapeDtClamped).
+  //! dt guard [s], dt_min_s in [1e-6, 0.5], dt_max_s in [1e-5, 1], dt_min_s < dt_max_s; dt outside
+  //! is clamped (flag kShapeDtClamped).
   T dt_min_s = T(0.0005);
   T dt_max_s = T(0.05);
-  //! |vx| or |vy| beyond this is rejected [units/s], (0, 100].
+  //! |vx| or |vy| beyond this is rejected [units/s], [1e-3, 100].
   T input_limit = T(1.5);
 
   //! Checks every field. @return nullptr if valid, else a static string naming the field.

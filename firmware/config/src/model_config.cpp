@@ -2,6 +2,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "config/parameters.hpp"
+
 namespace cr10::config {
 namespace {
 
@@ -17,11 +19,8 @@ constexpr Range kLength{-2.0, 2.0};  // the CR10 reaches 1.3 m; anything larger 
 constexpr Range kMass{1e-4, 100.0};
 constexpr Range kInertiaDiagonal{0.0, 10.0};
 constexpr Range kInertiaProduct{-10.0, 10.0};
-constexpr Range kQd{0.01, 6.28};
-constexpr Range kQdd{0.01, 50.0};
-constexpr Range kQddd{0.1, 2000.0};
-constexpr Range kTcpSpeed{0.001, 2.0};
-constexpr Range kGravity{0.0, 20.0};
+// The tuning parameters (limits, TCP cap, gravity) are declared in parameters.cpp; these bound the
+// geometry and inertials, which are data rather than settings.
 
 void check_name(const YamlReader& entry, const std::string& expected) {
   if (entry.has("name")) {
@@ -74,7 +73,8 @@ control::LinkInertial read_link(const YamlReader& entry, int index) {
   return l;
 }
 
-void read_limits(const YamlReader& limits, control::JointLimits& out) {
+void read_limits(const YamlReader& limits, Cr10Model& model) {
+  control::JointLimits& out = model.limits;
   if (limits.has("position_limits")) {
     const YamlReader pos = limits.child("position_limits");
     if (pos.is_scalar()) {
@@ -98,10 +98,7 @@ void read_limits(const YamlReader& limits, control::JointLimits& out) {
       pos.fail("expected v4, v3 or a map {q_min_rad, q_max_rad}");
     }
   }
-  out.qd_max_radps = limits.get_vector_or<kJoints>("qd_max_radps", kQd, out.qd_max_radps);
-  out.qdd_max_radps2 = limits.get_vector_or<kJoints>("qdd_max_radps2", kQdd, out.qdd_max_radps2);
-  out.qddd_max_radps3 =
-      limits.get_vector_or<kJoints>("qddd_max_radps3", kQddd, out.qddd_max_radps3);
+  read_parameters(limits, model_section("model.limits"), model);
   limits.finish();
 }
 
@@ -112,6 +109,9 @@ control::Cr10Model load_model(const YamlReader& section) {
     section.fail("expected a map");
   }
   Cr10Model model = control::default_cr10_model();
+  for (const Section<Cr10Model>& s : model_sections()) {
+    apply_defaults(s, model);
+  }
   if (section.has("joints")) {
     const YamlReader joints = section.sequence("joints", kJoints);
     for (int i = 0; i < kJoints; ++i) {
@@ -133,11 +133,9 @@ control::Cr10Model load_model(const YamlReader& section) {
     }
   }
   if (const auto limits = section.optional_map("limits")) {
-    read_limits(*limits, model.limits);
+    read_limits(*limits, model);
   }
-  model.tcp_speed_max_mps =
-      section.get_double_or("tcp_speed_max_mps", kTcpSpeed, model.tcp_speed_max_mps);
-  model.gravity_mps2 = section.get_double_or("gravity_mps2", kGravity, model.gravity_mps2);
+  read_parameters(section, model_section("model"), model);
   if (const auto tool = section.optional_map("tool_offset")) {
     const Vec3 xyz = tool->get_vector<3>("xyz_m", {-1.0, 1.0});
     const Vec3 rpy = tool->get_vector<3>("rpy_rad", kAngle);

@@ -122,17 +122,23 @@ const char* CoreConfig::validate() const noexcept {
   if (!finite_in(period_s, 0.001, 0.05)) {
     return "tick.period_s must be in [0.001, 0.05]";
   }
-  if (!finite_in(input_timeout_s, period_s, 2.0)) {
-    return "tick.input_timeout_s must be in [period_s, 2]";
+  if (!finite_in(input_timeout_s, 0.001, 2.0)) {
+    return "tick.input_timeout_s must be in [0.001, 2] s";
   }
-  if (!finite_in(feedback_timeout_s, period_s, 2.0)) {
-    return "tick.feedback_timeout_s must be in [period_s, 2]";
+  if (!(input_timeout_s >= period_s)) {
+    return "tick.input_timeout_s must be >= tick.period_s";
+  }
+  if (!finite_in(feedback_timeout_s, 0.001, 2.0)) {
+    return "tick.feedback_timeout_s must be in [0.001, 2] s";
+  }
+  if (!(feedback_timeout_s >= period_s)) {
+    return "tick.feedback_timeout_s must be >= tick.period_s";
   }
   if (!finite_in(k_v_mps, 1e-6, 2.0)) {
-    return "task.k_v_mps must be in (0, 2]";
+    return "task.k_v_mps must be in [1e-6, 2]";
   }
   if (!finite_in(speed_max_mps, 1e-6, 2.0)) {
-    return "task.speed_max_mps must be in (0, 2]";
+    return "task.speed_max_mps must be in [1e-6, 2]";
   }
   if (!finite_in(tcp_accel_max_mps2, 0.01, 20.0)) {
     return "task.tcp_accel_max_mps2 must be in [0.01, 20]";
@@ -142,9 +148,6 @@ const char* CoreConfig::validate() const noexcept {
   }
   if (!finite_in(feedback_range_margin_rad, 0.0, 0.5)) {
     return "safety.feedback_range_margin_rad must be in [0, 0.5]";
-  }
-  if (!finite_in(stop_speed_radps, 1e-9, 0.1)) {
-    return "safety.stop_speed_radps must be in (0, 0.1]";
   }
   if (const char* e = shaping.validate(); e != nullptr) {
     return e;

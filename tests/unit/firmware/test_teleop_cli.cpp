@@ -133,3 +133,22 @@ TEST_CASE("mode path from the command line with shaping.arithmetic q16 exits 2; 
   INFO(ok.err);
   CHECK(ok.exit_code == 0);
 }
+
+TEST_CASE("the print-parameters flag prints the tables of docs/configuration.md and exits 0",
+          "[cli]") {
+  const Run r = run("--print-parameters");
+  INFO(r.err);
+  CHECK(r.exit_code == 0);
+  const std::string doc = slurp(std::filesystem::path(CR10_SOURCE_DIR) / "docs/configuration.md");
+  REQUIRE_FALSE(r.out.empty());
+  CHECK(doc.find(r.out) != std::string::npos);
+}
+
+TEST_CASE("the check flag lists the parameters a configuration sets away from their defaults",
+          "[cli]") {
+  const std::string config = write_file("changed.yaml", "tick:\n  period_s: 0.004\n");
+  const Run r = run("--check --link sim --joystick pattern:ellipse --config '" + config + "'");
+  INFO(r.out << r.err);
+  CHECK_THAT(r.out, Catch::Matchers::Contains(
+                        "  tick.period_s = 0.004 s (default 0.008, range [0.001, 0.05])"));
+}

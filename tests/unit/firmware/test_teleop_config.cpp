@@ -87,8 +87,8 @@ void check_cases(const std::vector<Case>& cases) {
 TEST_CASE("a key given twice at the top level is an error naming both lines", "[config]") {
   check_cases({
       {"second safety section",
-       "safety:\n  stop_speed_radps: 0.0001\ntick:\n  period_s: 0.008\nsafety:\n"
-       "  stop_speed_radps: 0.001\n",
+       "safety:\n  tracking_error_max_rad: 0.2\ntick:\n  period_s: 0.008\nsafety:\n"
+       "  tracking_error_max_rad: 0.3\n",
        "t.yaml:5: safety: duplicate key (first at line 1)"},
       {"scalar key", "model_file: cr10_model.yaml\nmodel_file: cr10_model.yaml\n",
        "t.yaml:2: model_file: duplicate key (first at line 1)"},
@@ -130,7 +130,7 @@ TEST_CASE("the shipped files reject a duplicated period_s or safety section", "[
              Catch::Matchers::Contains("t.yaml:" + std::to_string(tick + 2) +
                                        ": tick.period_s: duplicate key (first at line " +
                                        std::to_string(tick + 1) + ")"));
-  CHECK_THAT(error_of(shipped + "safety:\n  stop_speed_radps: 0.001\n"),
+  CHECK_THAT(error_of(shipped + "safety:\n  tracking_error_max_rad: 0.3\n"),
              Catch::Matchers::Contains("t.yaml:" + std::to_string(lines + 1) +
                                        ": safety: duplicate key (first at line " +
                                        std::to_string(safety) + ")"));
@@ -190,7 +190,7 @@ TEST_CASE("the automatic ServoJ period sends every 2 ticks on V4 at a 2 ms tick"
 
 TEST_CASE("an error between two keys names the line of the key concerned", "[config]") {
   check_cases({
-      {"input timeout below the tick (validate(): [period_s, 2])",
+      {"input timeout below the tick (rule input_timeout_s >= period_s)",
        "tick:\n  period_s: 0.02\n  input_timeout_s: 0.01\n",
        "t.yaml:3: tick.input_timeout_s: 0.01 s is below period_s 0.02 s"},
       {"feedback timeout below the tick",
@@ -204,13 +204,13 @@ TEST_CASE("an error between two keys names the line of the key concerned", "[con
        "workspace:\n  min_m: [0, 0, 0]\n  max_m: [1, 1, 0.5]\n  margin_m: 0.3\n",
        "t.yaml:4: workspace.margin_m: margin_m 0.3 is not below half the smallest side"},
       {"shaping dt_max_s below dt_min_s", "shaping:\n  dt_min_s: 0.01\n  dt_max_s: 0.005\n",
-       "t.yaml:3: shaping.dt_max_s: must be in (dt_min_s, 1] s"},
+       "t.yaml:3: shaping.dt_max_s: must be > dt_min_s"},
       {"shaping dt_min_s above the default dt_max_s", "shaping:\n  tau_k_s: 1\n  dt_min_s: 0.5\n",
-       "t.yaml:3: shaping.dt_min_s: dt_max_s must be in (dt_min_s, 1] s"},
+       "t.yaml:3: shaping.dt_min_s: dt_max_s must be > dt_min_s"},
       {"shaping curvature_ref outside [min, max]", "shaping:\n  curvature_min: 5.0\n",
        "t.yaml:2: shaping.curvature_min: curvature_ref must be in [curvature_min, curvature_max]"},
       {"ik lambda_max below lambda_min", "ik:\n  lambda_min: 0.5\n  lambda_max: 0.1\n",
-       "t.yaml:3: ik.lambda_max: must be > 0 and >= lambda_min"},
+       "t.yaml:3: ik.lambda_max: must be >= lambda_min"},
       {"task speed above the model's cap", "tick: {}\ntask:\n  speed_max_mps: 0.3\n",
        "t.yaml:3: task.speed_max_mps: 0.3 exceeds the model's tcp_speed_max_mps 0.25"},
       {"start pose outside the joint limits",

@@ -1,5 +1,8 @@
 #pragma once
 // The cr10-teleop configuration file (config/cr10_teleop.yaml): every section, validated at load.
+// Every key's type, default, range, unit and meaning is declared once, in the parameter tables
+// (parameters.hpp; docs/configuration.md is generated from them); the loader reads each key with
+// its table entry and checks the rules between keys named there.
 //
 // Top-level keys (unknown keys are errors):
 //   model_file | model   the CR10 model: a file holding `model:` (path relative to this file) or
@@ -13,7 +16,7 @@
 //                        hold_k_rot_per_s, hold_max_correction_mps, hold_max_correction_radps
 //   ik                   lambda_min, lambda_max, sigma_threshold
 //   workspace            min_m [3], max_m [3], margin_m
-//   safety               tracking_error_max_rad, feedback_range_margin_rad, stop_speed_radps
+//   safety               tracking_error_max_rad, feedback_range_margin_rad
 //   start                q_rad [6]: the start pose of the simulated robot
 //   sim                  the simulated plant: servo_lag_s, servo_variation, q_noise_rad,
 //                        qd_noise_radps, tau_noise_nm
@@ -57,7 +60,7 @@ struct TeleopConfig {
   YAML::Node link;                //!< raw `link:` section, validated (may be null)
 };
 
-//! The built-in defaults (same values as config/cr10_teleop.yaml).
+//! The built-in defaults: the tables' (parameters.hpp), as config/cr10_teleop.yaml writes them.
 [[nodiscard]] TeleopConfig default_teleop_config();
 //! Loads and validates a configuration file. Throws ConfigError with the key path and reason.
 [[nodiscard]] TeleopConfig load_teleop_config(const std::string& file_path);

@@ -45,17 +45,20 @@ enum class ShapingArithmetic : std::uint8_t { kFloat, kQ16 };
 //! Name of an arithmetic: "float" or "q16". Never null.
 [[nodiscard]] const char* to_string(ShapingArithmetic arithmetic) noexcept;
 
-//! Parameters of the core; validated once, applied between ticks.
+//! Parameters of the core; validated once, applied between ticks. Declared, with the ranges
+//! validate() checks, in the configuration's tables (firmware/config parameters.cpp,
+//! docs/configuration.md); a test keeps the two in agreement.
 struct CoreConfig {
-  double period_s = 0.008;              //!< tick period [s], [0.001, 0.05]
-  double input_timeout_s = 0.1;         //!< max joystick sample age before a fault [s], [period, 2]
-  double feedback_timeout_s = 0.05;     //!< max robot feedback age before a fault [s], [period, 2]
-  double k_v_mps = 0.2;                 //!< task speed per joystick unit [m/s], (0, 2]
-  double speed_max_mps = 0.25;          //!< TCP speed cap [m/s], (0, 2]; also <= model cap
-  double tcp_accel_max_mps2 = 1.0;      //!< TCP braking used at the workspace box [m/s²]
+  double period_s = 0.008;  //!< tick period [s], [0.001, 0.05]
+  //! Max joystick sample age before a fault [s], [0.001, 2] and >= period_s.
+  double input_timeout_s = 0.1;
+  //! Max robot feedback age before a fault [s], [0.001, 2] and >= period_s.
+  double feedback_timeout_s = 0.05;
+  double k_v_mps = 0.2;                 //!< task speed per joystick unit [m/s], [1e-6, 2]
+  double speed_max_mps = 0.25;          //!< TCP speed cap [m/s], [1e-6, 2]; also <= model cap
+  double tcp_accel_max_mps2 = 1.0;      //!< TCP braking at the workspace box [m/s²], [0.01, 20]
   double tracking_error_max_rad = 0.2;  //!< |q_meas - q_cmd| beyond this is a fault [rad]
   double feedback_range_margin_rad = 0.02;  //!< measured q may exceed limits by this [rad]
-  double stop_speed_radps = 1e-4;           //!< |q̇_cmd| below this counts as stopped [rad/s]
   //! Restart interlock: the first activation needs a deadman release seen on a live joystick,
   //! so a controller (re)started while the deadman is held does not move until the operator
   //! releases and presses it again. Off only for scripted or recorded operators.

@@ -64,7 +64,6 @@ workspace:                   # axis-aligned box for the TCP in base_link [m]
 safety:
   tracking_error_max_rad: 0.2      # |q_measured - q_commanded| beyond this -> FAULT [rad]
   feedback_range_margin_rad: 0.02  # measured q may exceed the limits by this [rad]
-  stop_speed_radps: 0.0001         # below this the arm counts as stopped [rad/s]
 
 start:                       # start pose of the simulated CR10 (flange at 0.60, -0.19, 0.45 m,
   q_rad: [0.0, 0.0785, -2.0532, 0.4039, 1.5708, 0.0]   # tool pointing down)
