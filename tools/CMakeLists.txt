@@ -28,7 +28,7 @@ cr10_tool(cr10-kin SOURCES cr10_kin/main.cpp LIBS control firmware_config hal_co
 cr10_tool(cr10-joy SOURCES cr10_joy/main.cpp LIBS hal_linux hal_host hal_codec firmware_config CLI11::CLI11)
 cr10_tool(cr10-sim SOURCES cr10_sim/main.cpp LIBS hal_host platform CLI11::CLI11)
 # cr10-soak: the operator session and the per-tick checker of tools/soak.sh (docs/soak.md).
-cr10_tool(cr10-soak SOURCES cr10_soak/main.cpp LIBS analysis firmware_config CLI11::CLI11)
+cr10_tool(cr10-soak SOURCES cr10_soak/main.cpp LIBS analysis firmware_config hal_host CLI11::CLI11)
 
 # cr10-jitter: wake-up latency of PeriodicTimer (and the whole core) vs cyclictest.
 add_library(jitter_stats STATIC cr10_jitter/jitter_stats.cpp)

@@ -11,13 +11,13 @@
 #include <map>
 #include <numbers>
 #include <optional>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "analysis/csv.hpp"
 #include "config/teleop_config.hpp"
+#include "hal_host/xoshiro256.hpp"
 
 namespace {
 
@@ -33,10 +33,8 @@ int write_session(double duration_s, std::uint64_t seed, double rate_hz, const s
     std::fprintf(stderr, "cr10-soak: cannot write %s\n", path.c_str());
     return 1;
   }
-  std::mt19937_64 rng(seed);
-  auto uniform = [&rng](double lo, double hi) {
-    return std::uniform_real_distribution<double>(lo, hi)(rng);
-  };
+  cr10::hal::Xoshiro256 rng(seed);  // the project's one seeded stream (hal_host/xoshiro256.hpp)
+  auto uniform = [&rng](double lo, double hi) { return rng.uniform(lo, hi); };
   f << "# cr10-soak session, seed " << seed << ", " << duration_s << " s\n";
   f << "t_s,vx,vy,buttons\n";
   double next_release_s = uniform(5.0, 20.0);
@@ -217,7 +215,7 @@ int check(const CheckOptions& o) {
             "tick " + std::string(t.cell(r, c_tick)) + " after " +
                 std::string(t.cell(r - 1, c_tick)));
     }
-    double speed = 0.0;  // max |qd_cmd| / qd_max
+    double qd_abs_max_radps = 0.0;  // max |qd_cmd| over the joints [rad/s]
     for (std::size_t j = 0; j < kJoints; ++j) {
       const auto e = static_cast<Eigen::Index>(j);
       const double q = num(r, c_q[j]);
@@ -235,7 +233,7 @@ int check(const CheckOptions& o) {
         v.add("velocity-limit", line,
               "qd_cmd" + std::to_string(j + 1) + " = " + std::to_string(qd));
       }
-      speed = std::max(speed, std::fabs(qd) / lim.qd_max_radps(e));
+      qd_abs_max_radps = std::max(qd_abs_max_radps, std::fabs(qd));
       if (r == 0) {
         continue;
       }
@@ -289,7 +287,8 @@ int check(const CheckOptions& o) {
       ++fault_kinds[causes];
     }
     if (fault_row >= 0 && !at_rest_since_fault) {
-      if (speed * 1.0 <= 0.0 + 1e-12 || speed < cr10::control::JointLimiter::kStoppedSpeed_radps) {
+      // At rest as the core defines it: every commanded joint speed below the limiter's constant.
+      if (qd_abs_max_radps < cr10::control::JointLimiter::kStoppedSpeed_radps) {
         at_rest_since_fault = true;
         ++stops;
         longest_stop_s =
