@@ -165,12 +165,34 @@ void PathShaper::cache_params() noexcept {
   const PathParams& p = params_;
   half_window_samples_ =
       std::max<std::size_t>(2, static_cast<std::size_t>(std::lround(0.5 * p.window_m / kH)));
-  a_brake_mps2_ = p.brake_fraction * p.accel_max_mps2;
-  // Reaction of the braking curves: the tracker's lag plus the jerk ramp to a_b.
-  brake_c_mps_ = a_brake_mps2_ * (p.tau_v_s + a_brake_mps2_ / p.jerk_max_mps3);
+  accel_eff_mps2_ = p.accel_max_mps2;
+  accel_normal_eff_mps2_ = p.accel_normal_max_mps2;
+  cache_braking();
   c13_ref_ = std::cbrt(p.curvature_ref_per_m);
   c13_lo_ = std::cbrt(p.curvature_min_per_m);
   c13_hi_ = std::cbrt(p.curvature_max_per_m);
+}
+
+void PathShaper::cache_braking() noexcept {
+  a_brake_mps2_ = params_.brake_fraction * accel_eff_mps2_;
+  // Reaction of the braking curves: the tracker's lag plus the jerk ramp to a_b.
+  brake_c_mps_ = a_brake_mps2_ * (params_.tau_v_s + a_brake_mps2_ / params_.jerk_max_mps3);
+}
+
+void PathShaper::set_arm_capability(double tangential_mps2, double normal_mps2) noexcept {
+  if (!params_valid_) {
+    return;
+  }
+  const PathParams& p = params_;
+  const auto bound = [](double capability, double parameter) {
+    if (!std::isfinite(capability) || capability <= 0.0) {
+      return parameter;  // unknown: the parameter alone
+    }
+    return std::clamp(capability, kPathCapabilityFloor * parameter, parameter);
+  };
+  accel_eff_mps2_ = bound(tangential_mps2, p.accel_max_mps2);
+  accel_normal_eff_mps2_ = bound(normal_mps2, p.accel_normal_max_mps2);
+  cache_braking();
 }
 
 bool PathShaper::set_params(const PathParams& p) noexcept {
@@ -563,7 +585,7 @@ PathOutput PathShaper::step(double v_op_x_mps, double v_op_y_mps, double p_cmd_x
       const double t_i = head ? t_op_s_ : at(i).t_s;
       tau += 0.5 * (c_prev + c_i) * (s_i - s_prev);
       const double d_i = s_i - sigma;
-      const double vn = std::sqrt(p.accel_normal_max_mps2 / (c_i * c_i * c_i));
+      const double vn = std::sqrt(accel_normal_eff_mps2_ / (c_i * c_i * c_i));
       cap_normal = std::min(cap_normal, std::sqrt(vn * vn + 2.0 * a_brake_mps2_ * d_i));
       if (plan && tau > 0.0) {
         const double behind_i = s_op_m_ - s_i;
@@ -644,8 +666,8 @@ PathOutput PathShaper::step(double v_op_x_mps, double v_op_y_mps, double p_cmd_x
   // Speed tracker: feed-forward plus first order at tau_v (backward Euler, stable for any dt),
   // then the acceleration and jerk bounds.
   double a_des = a_ff + (v_target - v_mps_) / (p.tau_v_s + dt);
-  if (std::abs(a_des) > p.accel_max_mps2) {
-    a_des = std::clamp(a_des, -p.accel_max_mps2, p.accel_max_mps2);
+  if (std::abs(a_des) > accel_eff_mps2_) {
+    a_des = std::clamp(a_des, -accel_eff_mps2_, accel_eff_mps2_);
     out.flags |= kPathAccelLimited;
   }
   const double da_max = p.jerk_max_mps3 * dt;

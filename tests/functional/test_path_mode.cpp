@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "analysis/metrics.hpp"
+#include "analysis/motion_set.hpp"
 #include "analysis/run_log.hpp"
 #include "analysis/tracing_session.hpp"
 #include "app/backends.hpp"
@@ -235,6 +236,69 @@ TEST_CASE("path mode keeps the operator's path and its lag bound on every tick o
   std::remove("path_mode_path.csv");
 }
 
+TEST_CASE("path mode keeps the path on the study's ten patterns, within its lag and time bounds",
+          "[path_mode]") {
+  // The motion set of cr10-study (analysis::paper_motion_set, scripted operators), 3 seeds each,
+  // against direct mode, per pattern as the study's tables give it (means over the seeds): path
+  // fidelity mean within max(2 mm, direct's + 1 mm) and max within max(6 mm, direct's + 3 mm),
+  // the completion time within lag_max_s + 0.1 s of direct's; the lag bound on every tick of
+  // every run. Beta is printed beside humanized's.
+  const ctl::PathParams pp = cr10::config::default_teleop_config().core.path;
+  std::printf("%-13s %9s %9s %9s %9s %9s %8s\n", "pattern", "beta dir", "beta hum", "beta path",
+              "fid mean", "worst max", "dT [s]");
+  for (const cr10::analysis::MotionSpec& m : cr10::analysis::paper_motion_set()) {
+    const std::string spec = cr10::analysis::resolve_joystick_spec(m, CR10_SOURCE_DIR);
+    double t_direct = 0.0;
+    double t_path = 0.0;
+    double beta[3] = {0.0, 0.0, 0.0};
+    double fid_mean = 0.0;
+    double fid_max = 0.0;       // the worst run
+    double fid_max_mean = 0.0;  // mean over the runs of each run's max
+    double direct_mean = 0.0;
+    double direct_max = 0.0;
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      const PathRun d = run_session(spec, ShapingMode::kDirect, seed, "path_study_direct.csv");
+      const PathRun h = run_session(spec, ShapingMode::kHumanized, seed, "path_study_hum.csv");
+      const PathRun p = run_session(spec, ShapingMode::kPath, seed, "path_study_path.csv");
+      INFO(m.name << " seed " << seed << ": fidelity mean " << p.metrics.fidelity.mean_m * 1e3
+                  << " mm (direct " << d.metrics.fidelity.mean_m * 1e3 << "), max "
+                  << p.metrics.fidelity.max_m * 1e3 << " mm (direct "
+                  << d.metrics.fidelity.max_m * 1e3 << ")");
+      REQUIRE(p.metrics.fidelity.ok);
+      REQUIRE(d.metrics.fidelity.ok);
+      direct_mean += d.metrics.fidelity.mean_m / 3.0;
+      direct_max += d.metrics.fidelity.max_m / 3.0;
+      fid_max_mean += p.metrics.fidelity.max_m / 3.0;
+      const PathColumns c = load_path_columns(p.log);
+      REQUIRE(!c.lag_m.empty());
+      for (std::size_t i = 0; i < c.lag_m.size(); ++i) {
+        CHECK(c.lag_m[i] >= 0.0);
+        CHECK(c.lag_m[i] <= pp.lag_max_m + 1e-9);
+        CHECK(c.lag_s[i] <= pp.lag_max_s + kPeriodS);  // the log's time resolves one tick
+      }
+      t_direct += d.metrics.completion_time_s / 3.0;
+      t_path += p.metrics.completion_time_s / 3.0;
+      beta[0] += d.metrics.beta.beta / 3.0;
+      beta[1] += h.metrics.beta.beta / 3.0;
+      beta[2] += p.metrics.beta.beta / 3.0;
+      fid_mean += p.metrics.fidelity.mean_m / 3.0;
+      fid_max = std::max(fid_max, p.metrics.fidelity.max_m);
+    }
+    std::printf("%-13s %9.3f %9.3f %9.3f %9.2f %9.2f %8.3f\n", m.name, beta[0], beta[1], beta[2],
+                fid_mean * 1e3, fid_max * 1e3, t_path - t_direct);
+    INFO(m.name << ": completion time path " << t_path << " s, direct " << t_direct
+                << " s; fidelity mean " << fid_mean * 1e3 << " mm (direct " << direct_mean * 1e3
+                << "), max " << fid_max_mean * 1e3 << " mm (direct " << direct_max * 1e3 << ")");
+    CHECK(fid_mean <= std::max(0.002, direct_mean + 0.001));
+    CHECK(fid_max_mean <= std::max(0.006, direct_max + 0.003));
+    CHECK(std::abs(t_path - t_direct) <= pp.lag_max_s + 0.1);
+  }
+  std::fflush(stdout);
+  std::remove("path_study_direct.csv");
+  std::remove("path_study_hum.csv");
+  std::remove("path_study_path.csv");
+}
+
 TEST_CASE("centred stick with the deadman held: the arm finishes the buffered lag and stops",
           "[path_mode]") {
   Rig rig;
@@ -383,14 +447,23 @@ TEST_CASE("a straight constant-speed stroke is passed unchanged in path mode", "
   const ctl::PathParams pp = cr10::config::default_teleop_config().core.path;
   const auto start = static_cast<std::size_t>((pp.lag_max_s + 0.5) / kPeriodS);
   REQUIRE(start + 50 < p.size());
-  double worst = 0.0;
+  // The geometry is the operator's: the heading equals direct's. The speed may fall short of
+  // the operator's by the rate at which the stop reserve behind the operator grows as the arm
+  // extends (it brakes with what the joints can deliver): within 2 %.
+  double worst_heading = 0.0;
+  double worst_speed = 0.0;
   for (std::size_t k = start; k < p.size(); ++k) {
-    worst = std::max(worst, std::hypot(p[k].first - d[k].first, p[k].second - d[k].second));
+    const double hp = std::atan2(p[k].second, p[k].first);
+    const double hd = std::atan2(d[k].second, d[k].first);
+    worst_heading = std::max(worst_heading, std::abs(hp - hd));
+    const double sd = std::hypot(d[k].first, d[k].second);
+    worst_speed = std::max(worst_speed, std::abs(std::hypot(p[k].first, p[k].second) - sd) / sd);
   }
-  INFO("worst |v_path - v_direct| after " << static_cast<double>(start) * kPeriodS
-                                          << " s: " << worst << " m/s");
+  INFO("after " << static_cast<double>(start) * kPeriodS << " s: worst heading difference "
+                << worst_heading << " rad, worst relative speed difference " << worst_speed);
   CHECK(std::hypot(d.back().first, d.back().second) == Approx(0.12).margin(1e-6));
-  CHECK(worst < 0.001);  // under 1 % of the speed
+  CHECK(worst_heading < 1e-3);
+  CHECK(worst_speed < 0.02);
 }
 
 TEST_CASE("an input that already follows the law keeps its own beta in path mode", "[path_mode]") {
@@ -418,10 +491,8 @@ TEST_CASE("an input that already follows the law keeps its own beta in path mode
     INFO(spec << ": direct beta " << d.metrics.beta.beta << ", path beta " << p.metrics.beta.beta);
     REQUIRE(d.metrics.beta.ok);
     REQUIRE(p.metrics.beta.ok);
-    // The issue's goal is 0.03; the harmonic ellipse misses it by 0.001 today (path -0.359,
-    // direct -0.328: the law's K over-humanizes an input that already follows it). The bound
-    // here guards against regressions; docs/evaluation.md reports the miss.
-    CHECK(std::abs(p.metrics.beta.beta - d.metrics.beta.beta) <= 0.035);
+    // Measured: the 26 x 13 cm harmonic ellipse -0.328 -> -0.348, the others within 0.015.
+    CHECK(std::abs(p.metrics.beta.beta - d.metrics.beta.beta) <= 0.03);
   }
   for (const char* f : {"pm_idem_d.csv", "pm_idem_p.csv", "pm_tracing-ellipse.csv",
                         "pm_tracing-ellipse-long.csv"}) {

@@ -32,6 +32,10 @@ inline constexpr std::size_t kPathBufferCapacity =
                              kPathSampleSpacingM) +
     8;
 
+//! Lowest share of a parameter's bound that an arm capability can set (set_arm_capability) [-]:
+//! keeps every braking curve's divisor away from zero.
+inline constexpr double kPathCapabilityFloor = 0.05;
+
 //! Speed plan along the buffered path.
 enum class PathPlan : std::uint8_t {
   //! v = K*C(sigma)^(-1/3) with K from the operator's mean speed; the lag guards act only when
@@ -69,20 +73,22 @@ enum PathFlag : std::uint32_t {
 //! Parameters of the path shaper. Defaults are the product defaults; validate() checks the ranges
 //! of the configuration's `path` table (docs/configuration.md), closed intervals.
 //!
-//! Lag defaults: 60 mm and 0.375 s (60 mm at the study's 0.16 m/s), chosen from the closed-loop
-//! table in docs/evaluation.md ("Mode path: lag against beta"): the smallest bound that puts the
-//! ellipse within 0.01 of -1/3; the figure-eight gains little beyond it, and the stop after a
+//! Lag defaults: 75 mm and 0.47 s (75 mm at the study's 0.16 m/s), chosen from the scripted
+//! study's lag sweep in docs/evaluation.md ("Mode path: lag against beta"), with the reference
+//! planning within the arm's capability: the smallest bound past which no pattern's beta improves
+//! (Ellipse 1 -0.234 at 50 mm, -0.290 at 60, -0.306 from 75 mm on), with the path kept on all ten
+//! patterns and the completion time within lag_max_s + 0.1 s of direct's; the stop after a
 //! centred stick (at most the lag plus braking) stays short.
 struct PathParams {
   //! Speed plan along the path. kBareLaw: measured closer to -1/3 than kHorizon at 50 mm/0.3 s
   //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
   PathPlan plan = PathPlan::kBareLaw;
   //! Reference never more than this arc length behind the operator point [m], [1e-4, 0.2].
-  double lag_max_m = 0.06;
+  double lag_max_m = 0.075;
   //! ... nor more than this operator-motion time behind [s], [1e-3, 2]: the reference is at most
   //! where the operator was lag_max_s of stick motion ago. A centred stick stops that clock, so
   //! finishing the buffer after a stop is bounded by lag_max_m and the braking, not by this.
-  double lag_max_s = 0.375;
+  double lag_max_s = 0.47;
   //! Arc-length window of the curvature estimate [m], [4 * sample spacing, 0.05]: the turning angle
   //! between the chords over window/2 behind and ahead of a sample, divided by window/2 (exact on
   //! a circle). Smaller than the tightest study radius (7 mm, sine peaks) times 1.5.
@@ -184,6 +190,17 @@ class PathShaper {
   //! until a stroke starts.
   void reset() noexcept;
 
+  //! The TCP acceleration the arm can deliver now [m/s^2] along the path (tangential) and across
+  //! it (normal), for the next step(): the reference's tangential acceleration and its braking
+  //! curves then use min(accel_max_mps2, tangential), the normal-acceleration look-ahead
+  //! min(accel_normal_max_mps2, normal), so the joint limits need not act and bend the path
+  //! (with the CR10's 2 rad/s^2 the joints give about 0.6-1.4 m/s^2 at the TCP, against
+  //! accel_max_mps2's 3). Non-finite or <= 0: unknown, the parameter alone. Kept within
+  //! [kPathCapabilityFloor * parameter, parameter]. Until called: the parameters. The jerk stays
+  //! jerk_max_mps3: planning with the joints' jerk at the TCP was measured to cost beta (Ellipse 1
+  //! -0.29 -> -0.24) without keeping the path better.
+  void set_arm_capability(double tangential_mps2, double normal_mps2) noexcept;
+
   //! One tick. @param v_op_x_mps, v_op_y_mps the operator's intended velocity K_v*V_i [m/s];
   //! @param p_cmd_x_m, p_cmd_y_m the commanded TCP position now [m]; @param dt_s time since the
   //! previous tick [s], clamped to [dt_min_s, dt_max_s]. @return the task velocity and the state;
@@ -196,6 +213,11 @@ class PathShaper {
 
   //! Current parameters.
   [[nodiscard]] const PathParams& params() const noexcept { return params_; }
+
+  //! Tangential and normal acceleration bounds in use (the parameters, or the arm's capability
+  //! where lower) [m/s^2].
+  [[nodiscard]] double accel_bound_mps2() const noexcept { return accel_eff_mps2_; }
+  [[nodiscard]] double accel_normal_bound_mps2() const noexcept { return accel_normal_eff_mps2_; }
 
   //! Read-only state for range checks (docs/numerics.md): reference speed along the path
   //! [m/s], its tangential acceleration [m/s^2], and K of the last moving tick [m^(2/3)/s].
@@ -214,6 +236,7 @@ class PathShaper {
   };
 
   void cache_params() noexcept;
+  void cache_braking() noexcept;
   void start_stroke(double x_m, double y_m) noexcept;
   void push_operator(double x_m, double y_m, double ds_m, double t0_s, double t1_s) noexcept;
   void push_sample(double x_m, double y_m, double s_m, double t_s) noexcept;
@@ -235,8 +258,11 @@ class PathShaper {
   std::size_t first_ = 0;                 //!< ring index of the oldest sample, [0, capacity)
   std::size_t count_ = 0;                 //!< samples held, [0, capacity]
   std::size_t half_window_samples_ = 10;  //!< window_m/2 in samples, [2, 50]
-  double a_brake_mps2_ = 1.8;             //!< a_b = brake_fraction*accel_max [m/s^2]
+  double a_brake_mps2_ = 1.8;             //!< a_b = brake_fraction*accel bound [m/s^2]
   double brake_c_mps_ = 0.1;              //!< c of the braking curve [m/s], [0, 1e3]
+  //! Bounds of this tick: min(parameter, arm capability), >= kPathCapabilityFloor * parameter.
+  double accel_eff_mps2_ = 3.0;         //!< tangential acceleration [m/s^2]
+  double accel_normal_eff_mps2_ = 5.0;  //!< normal acceleration [m/s^2]
 
   bool idle_ = true;
   bool has_hold_ = false;   //!< hold point valid (false after reset)

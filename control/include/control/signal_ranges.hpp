@@ -214,7 +214,7 @@ inline constexpr const char* kShapingQ16Cpp = "control/src/shaping_q16.cpp";
 inline constexpr const char* kCoreCpp = "firmware/core/src/control_core.cpp";
 inline constexpr const char* kPathCpp = "control/src/path_shaping.cpp";
 
-inline constexpr std::array<Division, 60> kDivisions = {{
+inline constexpr std::array<Division, 63> kDivisions = {{
     // Shaper<T> (float and double).
     {kShapingCpp, "T(1) / std::sqrt(params_.curvature_", 3,
      "curvature_ref, _max, _min >= curvature_min > 0 (validate); only with valid params"},
@@ -256,12 +256,15 @@ inline constexpr std::array<Division, 60> kDivisions = {{
     {kCoreCpp, "v_cap / vo", 2, "only when vo > v_cap > 0"},
     {kCoreCpp, "std::hypot(vx_mps, vy_mps) / vo_now", 1, "guarded: vo_now > 1e-9"},
     {kCoreCpp, "v_cap / v", 2, "only when v > v_cap > 0"},
+    {kCoreCpp, "v_cap / v_box", 2, "only when v_box > v_cap > 0"},
+    {kCoreCpp, "vx_mps / v_path", 1, "only when v_path > 1e-3"},
+    {kCoreCpp, "vy_mps / v_path", 1, "only when v_path > 1e-3"},
     {kCoreCpp, "shaped.curvature / config_.k_v_mps", 1, "k_v_mps >= 1e-6 (validate)"},
     // PathShaper (mode path).
     {kPathCpp, "max_len / len", 1, "only when len > max_len > 0"},
     {kPathCpp, "/ kH + 4.0", 1, "kH = kPathSampleSpacingM, a constant > 0"},
     {kPathCpp, "0.5 * p.window_m / kH", 1, "constant kH > 0"},
-    {kPathCpp, "a_brake_mps2_ / p.jerk_max_mps3", 1, "jerk_max_mps3 > 0 (validate)"},
+    {kPathCpp, "a_brake_mps2_ / params_.jerk_max_mps3", 1, "jerk_max_mps3 > 0 (validate)"},
     {kPathCpp, "std::round(last_s / kH)", 1, "constant kH > 0"},
     {kPathCpp, "(s - s0) / ds_m", 1, "resampling runs only for a step ds_m > 0"},
     {kPathCpp, "c = turn / arc", 1, "arc = m*kH with m >= 2 (m < 2 skipped)"},
@@ -281,7 +284,7 @@ inline constexpr std::array<Division, 60> kDivisions = {{
     {kPathCpp, "k_nom / level", 1, "level >= deadband_mps > 0"},
     {kPathCpp, "/ (2.0 * a_brake_mps2_)", 1, "a_brake = brake_fraction*accel_max >= 0.2*accel_max"},
     {kPathCpp, "/ kH) + 1.0", 1, "constant kH > 0"},
-    {kPathCpp, "p.accel_normal_max_mps2 / (c_i * c_i * c_i)", 1, "c13 >= curvature_min^(1/3) > 0"},
+    {kPathCpp, "accel_normal_eff_mps2_ / (c_i * c_i * c_i)", 1, "c13 >= curvature_min^(1/3) > 0"},
     {kPathCpp, "behind_i) / v_hat", 2, "plan branch only when v_hat > 0"},
     {kPathCpp, "tau / t_left", 2, "guarded: t_left > 0, m_left > 0"},
     {kPathCpp, "tau / early", 1, "guarded: early > 0"},

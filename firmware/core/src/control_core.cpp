@@ -395,6 +395,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       shaper_.reset();
       shaper_q16_.reset();
       path_shaper_.reset();  // a new mode starts its stroke where the arm is
+      path_dir_valid_ = false;
     }
   }
 
@@ -445,6 +446,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           shaper_.reset();
           shaper_q16_.reset();
           path_shaper_.reset();
+          path_dir_valid_ = false;
         }
       }
       break;
@@ -483,6 +485,23 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
         ox *= v_cap / vo;
         oy *= v_cap / vo;
       }
+      // The reference plans within what the joints can deliver along and across its direction
+      // of motion here (the joint rates per metre of TCP travel, by DLS on this pose's Jacobian),
+      // so the joint limits need not act and bend the path. No direction yet: the parameters.
+      double cap_t = 0.0;
+      double cap_n = 0.0;
+      if (path_dir_valid_) {
+        const auto capability = [&](double ux, double uy) {
+          control::Vec6 unit = control::Vec6::Zero();
+          unit(0) = ux;
+          unit(1) = uy;
+          const control::Vec6 per_metre = control::dls_solve(jac, unit, config_.dls.lambda_min);
+          return control::tcp_braking(per_metre, 1.0, model_.limits, 1e3).accel_mps2;
+        };
+        cap_t = capability(path_dir_x_, path_dir_y_);
+        cap_n = capability(-path_dir_y_, path_dir_x_);
+      }
+      path_shaper_.set_arm_capability(cap_t, cap_n);
       path =
           path_shaper_.step(ox, oy, pose_cmd.translation().x(), pose_cmd.translation().y(), dt_s);
       if ((path.flags & control::kPathInputRejected) != 0U) {
@@ -490,6 +509,12 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
       }
       vx_mps = path.vx_mps;
       vy_mps = path.vy_mps;
+      const double v_path = std::hypot(vx_mps, vy_mps);
+      path_dir_valid_ = v_path > 1e-3;  // [m/s]: below it the direction is noise
+      if (path_dir_valid_) {
+        path_dir_x_ = vx_mps / v_path;
+        path_dir_y_ = vy_mps / v_path;
+      }
       shaped.curvature = path.curvature_per_m * config_.k_v_mps;  // 1/m -> 1/unit (record)
       const double vo_now = std::hypot(ox, oy);
       shaped.gain = vo_now > 1e-9 ? std::hypot(vx_mps, vy_mps) / vo_now : 0.0;
@@ -535,6 +560,13 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
         control::tcp_braking(qd_now, v_now_mps, model_.limits, config_.tcp_accel_max_mps2);
     limit_flags |= control::limit_to_workspace(pose_cmd.translation(), v_task, config_.workspace,
                                                braking, dt_s);
+    // SAFETY: the TCP speed cap holds after the box too (its pull-back replaces the component
+    // toward a face, which could add up to kWorkspacePullBackMax_mps on top of the cap).
+    const double v_box = std::hypot(v_task.x(), v_task.y());
+    if (v_box > v_cap) {
+      v_task.x() *= v_cap / v_box;
+      v_task.y() *= v_cap / v_box;
+    }
     vx_mps = v_task.x();
     vy_mps = v_task.y();
     twist = control::planar_task_twist(pose_cmd, hold_pose_, vx_mps, vy_mps, config_.task);

@@ -381,6 +381,84 @@ TEST_CASE("lag bounds hold on every tick for several bounds and operator speeds"
   }
 }
 
+TEST_CASE("the arm's capability bounds the reference's acceleration; unknown means the parameter",
+          "[path_shaping]") {
+  const PathParams p;
+  SECTION("bounds in use") {
+    PathShaper shaper(p);
+    CHECK(shaper.accel_bound_mps2() == p.accel_max_mps2);  // until told otherwise
+    CHECK(shaper.accel_normal_bound_mps2() == p.accel_normal_max_mps2);
+    shaper.set_arm_capability(0.7, 0.7);
+    CHECK(shaper.accel_bound_mps2() == 0.7);
+    CHECK(shaper.accel_normal_bound_mps2() == 0.7);
+    shaper.set_arm_capability(100.0, 100.0);  // never above the parameters
+    CHECK(shaper.accel_bound_mps2() == p.accel_max_mps2);
+    CHECK(shaper.accel_normal_bound_mps2() == p.accel_normal_max_mps2);
+    shaper.set_arm_capability(1e-12, 1e-12);  // never below the floor
+    CHECK(shaper.accel_bound_mps2() == ctl::kPathCapabilityFloor * p.accel_max_mps2);
+    CHECK(shaper.accel_normal_bound_mps2() == ctl::kPathCapabilityFloor * p.accel_normal_max_mps2);
+    for (const double unknown : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(),
+                                 std::numeric_limits<double>::infinity()}) {
+      shaper.set_arm_capability(0.7, 0.7);
+      shaper.set_arm_capability(unknown, unknown);
+      CHECK(shaper.accel_bound_mps2() == p.accel_max_mps2);
+      CHECK(shaper.accel_normal_bound_mps2() == p.accel_normal_max_mps2);
+    }
+  }
+  SECTION("on a figure-eight the reference never accelerates beyond the capability") {
+    // Under the law the eight asks for tangential accelerations up to about 2.4 m/s^2; with a
+    // capability of 0.8 m/s^2 the reference stays within it on every tick (finite differences of
+    // its arc position, an independent oracle of its accel state). Below about 0.6 m/s^2 the lag
+    // bound cannot be kept with that acceleration and its hard clamp acts (flagged).
+    const double cap = 0.8;
+    const std::vector<Vec2> v_op = constant_speed(figure_eight(2.0), kSpeed);
+    PathShaper free_shaper(p);
+    PathShaper capped(p);
+    Vec2 cf{0.0, 0.0};
+    Vec2 cc{0.0, 0.0};
+    std::vector<double> sig_f;
+    std::vector<double> sig_c;
+    std::vector<bool> clamped;
+    for (const Vec2& v : v_op) {
+      capped.set_arm_capability(cap, cap);
+      const PathOutput of = free_shaper.step(v.x, v.y, cf.x, cf.y, kDt);
+      const PathOutput oc = capped.step(v.x, v.y, cc.x, cc.y, kDt);
+      cf.x += of.vx_mps * kDt;
+      cf.y += of.vy_mps * kDt;
+      cc.x += oc.vx_mps * kDt;
+      cc.y += oc.vy_mps * kDt;
+      sig_f.push_back(of.sigma_m);
+      sig_c.push_back(oc.sigma_m);
+      clamped.push_back((oc.flags & ctl::kPathPositionClamped) != 0U);
+      CHECK(std::abs(oc.accel_mps2) <= cap + 1e-12);
+      CHECK(oc.lag_m <= p.lag_max_m + 1e-12);
+    }
+    std::size_t n_clamped = 0;
+    // A hard lag clamp (flagged) moves sigma whatever the bounds (the lag bound wins): those ticks
+    // of the capped run are counted apart.
+    const auto max_accel = [&clamped, &n_clamped](const std::vector<double>& sig, bool skip) {
+      double worst = 0.0;
+      for (std::size_t k = 2; k < sig.size(); ++k) {
+        if (skip && (clamped[k] || clamped[k - 1])) {
+          ++n_clamped;
+          continue;
+        }
+        const double a = (sig[k] - 2.0 * sig[k - 1] + sig[k - 2]) / (kDt * kDt);
+        worst = std::max(worst, std::abs(a));
+      }
+      return worst;
+    };
+    const double a_free = max_accel(sig_f, false);
+    const double a_capped = max_accel(sig_c, true);
+    INFO("max |d2 sigma/dt2|: free " << a_free << " m/s^2, capped " << a_capped << " m/s^2 ("
+                                     << n_clamped << " of " << sig_c.size()
+                                     << " ticks near a hard clamp)");
+    CHECK(n_clamped == 0U);     // feasible at this capability: the lag bound never overrides it
+    CHECK(a_free > 2.0 * cap);  // the law asks for more than the capability...
+    CHECK(a_capped <= cap * (1.0 + 1e-6) + 1e-9);  // ...and the capped reference never does it
+  }
+}
+
 TEST_CASE("the executed ellipse follows the two-thirds power law", "[path_shaping]") {
   const PathParams p;
   const Run r = run(constant_speed(ellipse(4.0), kSpeed), p);

@@ -177,6 +177,11 @@ class ControlCore {
   control::Shaper<double> shaper_;
   control::ShaperQ16 shaper_q16_;
   control::PathShaper path_shaper_;
+  //! Unit direction of the path mode's last task velocity (valid: faster than 1 mm/s), for the
+  //! arm's capability along and across the path.
+  bool path_dir_valid_ = false;
+  double path_dir_x_ = 1.0;
+  double path_dir_y_ = 0.0;
   control::JointLimiter limiter_;
   control::DlsSolver dls_;  //!< warm-started smallest-singular-value estimate
   control::Pose hold_pose_ = control::Pose::Identity();
