@@ -340,68 +340,113 @@ void write_study_markdown(std::ostream& out, const std::vector<PatternStats>& st
       << " repetitions)\n\n"
       << "Δ%: reduction of the deviation from −1/3 against traditional (direct) teleoperation, "
          "100·(|β_direct + 1/3| − |β + 1/3|)/|β_direct + 1/3|; positive = closer to −1/3.\n\n"
-      << "| Pattern | traditional (direct) | paper | humanized | Δ% paper | Δ% humanized | "
-         "humanized, nonlinear fit | operator input |\n"
-      << "|---|---|---|---|---|---|---|---|\n";
+      << "| Pattern | traditional (direct) | paper | humanized | path | Δ% paper | Δ% humanized | "
+         "Δ% path | humanized, nonlinear fit | operator input |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|\n";
   int closer = 0;
   int within = 0;
   int counted = 0;
   double sum_reduction = 0.0;
+  int closer_path = 0;
+  int within_path = 0;
+  int counted_path = 0;
+  int path_near_humanized = 0;  // path at most 0.02 farther from -1/3 than humanized
+  double sum_reduction_path = 0.0;
   for (const PatternStats& p : stats) {
     const ModeStats* d = find(p, "direct");
     const ModeStats* pa = find(p, "paper");
     const ModeStats* h = find(p, "humanized");
+    const ModeStats* q = find(p, "path");
     const double red_p = d && pa ? beta_deviation_reduction_pct(d->beta.mean, pa->beta.mean) : kNaN;
     const double red_h = d && h ? beta_deviation_reduction_pct(d->beta.mean, h->beta.mean) : kNaN;
+    const double red_q = d && q ? beta_deviation_reduction_pct(d->beta.mean, q->beta.mean) : kNaN;
     if (std::isfinite(red_h)) {
       ++counted;
       sum_reduction += red_h;
       closer += red_h > 0.0 ? 1 : 0;
     }
+    if (std::isfinite(red_q)) {
+      ++counted_path;
+      sum_reduction_path += red_q;
+      closer_path += red_q > 0.0 ? 1 : 0;
+    }
     if (h && h->beta.n > 0 && std::abs(h->beta.mean - kTarget) <= 0.02) {
       ++within;
     }
+    if (q && q->beta.n > 0 && std::abs(q->beta.mean - kTarget) <= 0.02) {
+      ++within_path;
+    }
+    if (h && q && h->beta.n > 0 && q->beta.n > 0 &&
+        std::abs(q->beta.mean - kTarget) <= std::abs(h->beta.mean - kTarget) + 0.02) {
+      ++path_near_humanized;
+    }
     out << "| " << p.pattern << " | " << (d ? pm(d->beta, 3) : "n/a") << " | "
         << (pa ? pm(pa->beta, 3) : "n/a") << " | " << (h ? pm(h->beta, 3) : "n/a") << " | "
-        << pct(red_p) << " | " << pct(red_h) << " | " << (h ? pm(h->beta_nonlinear, 3) : "n/a")
-        << " | " << (h ? pm(h->beta_input, 3) : "n/a") << " |\n";
+        << (q ? pm(q->beta, 3) : "n/a") << " | " << pct(red_p) << " | " << pct(red_h) << " | "
+        << pct(red_q) << " | " << (h ? pm(h->beta_nonlinear, 3) : "n/a") << " | "
+        << (h ? pm(h->beta_input, 3) : "n/a") << " |\n";
   }
   out << "\nHumanized closer to −1/3 than traditional on " << closer << "/" << counted
       << " patterns, mean Δ " << pct(counted > 0 ? sum_reduction / counted : kNaN)
-      << "; within ±0.02 of −1/3 on " << within << "/" << stats.size() << ".\n\n";
+      << "; within ±0.02 of −1/3 on " << within << "/" << stats.size() << ". Path closer on "
+      << closer_path << "/" << counted_path << ", mean Δ "
+      << pct(counted_path > 0 ? sum_reduction_path / counted_path : kNaN)
+      << "; within ±0.02 of −1/3 on " << within_path << "/" << stats.size()
+      << "; at most 0.02 farther from −1/3 than humanized on " << path_near_humanized << "/"
+      << stats.size() << ".\n\n";
 
   out << "### Table 2: completion time and torque rates (mean ± std)\n\n"
       << "Δ%: change of humanized against traditional, 100·(x_humanized − x_direct)/x_direct; "
          "negative = lower. Σ peak = Σ_j max|dτ_j/dt|; Σ RMS = sqrt(mean((Σ_j dτ_j/dt)²)), "
          "as the paper prints it [N·m/s].\n\n"
-      << "| Pattern | T direct [s] | T humanized [s] | Δ% T | Σ peak direct | Σ peak humanized | "
-         "Δ% Σ peak | Σ RMS direct | Σ RMS humanized | Δ% Σ RMS |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|\n";
+      << "| Pattern | T direct [s] | T humanized [s] | Δ% T | T path [s] | ΔT path [s] | "
+         "Σ peak direct | Σ peak humanized | Δ% Σ peak | Σ peak path | Δ% | Σ RMS direct | "
+         "Σ RMS humanized | Δ% Σ RMS | Σ RMS path | Δ% |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   int t_ok = 0;
   int rms_lower = 0;
   int peak_lower = 0;
   int n2 = 0;
+  int n_path = 0;
+  int rms_lower_path = 0;
+  double dt_path_max = 0.0;
+  const char* na_text = "n/a";
   for (const PatternStats& p : stats) {
     const ModeStats* d = find(p, "direct");
     const ModeStats* h = find(p, "humanized");
+    const ModeStats* q = find(p, "path");
     if (d == nullptr || h == nullptr) {
       continue;
     }
     ++n2;
+    const double dt_q = q ? q->completion_s.mean - d->completion_s.mean : kNaN;
+    const double dp_q = q ? change_pct(d->sum_peak.mean, q->sum_peak.mean) : kNaN;
+    const double dr_q = q ? change_pct(d->rms_signed.mean, q->rms_signed.mean) : kNaN;
+    if (q != nullptr) {
+      ++n_path;
+      dt_path_max = std::max(dt_path_max, std::abs(dt_q));
+      rms_lower_path += std::isfinite(dr_q) && dr_q < 0.0 ? 1 : 0;
+    }
     const double dt = change_pct(d->completion_s.mean, h->completion_s.mean);
     const double dp = change_pct(d->sum_peak.mean, h->sum_peak.mean);
     const double dr = change_pct(d->rms_signed.mean, h->rms_signed.mean);
     t_ok += std::isfinite(dt) && std::abs(dt) <= 2.0 ? 1 : 0;
     rms_lower += std::isfinite(dr) && dr < 0.0 ? 1 : 0;
     peak_lower += std::isfinite(dp) && dp < 0.0 ? 1 : 0;
+    const std::string na = "n/a";
     out << "| " << p.pattern << " | " << pm(d->completion_s, 2) << " | " << pm(h->completion_s, 2)
-        << " | " << pct(dt) << " | " << pm(d->sum_peak, 2) << " | " << pm(h->sum_peak, 2) << " | "
-        << pct(dp) << " | " << pm(d->rms_signed, 2) << " | " << pm(h->rms_signed, 2) << " | "
-        << pct(dr) << " |\n";
+        << " | " << pct(dt) << " | " << (q ? pm(q->completion_s, 2) : na) << " | "
+        << (q ? fmt(dt_q, 2) : na) << " | " << pm(d->sum_peak, 2) << " | " << pm(h->sum_peak, 2)
+        << " | " << pct(dp) << " | " << (q ? pm(q->sum_peak, 2) : na) << " | " << pct(dp_q) << " | "
+        << pm(d->rms_signed, 2) << " | " << pm(h->rms_signed, 2) << " | " << pct(dr) << " | "
+        << (q ? pm(q->rms_signed, 2) : na) << " | " << pct(dr_q) << " |\n";
   }
   out << "\nCompletion time within ±2 % of traditional on " << t_ok << "/" << n2
       << "; Σ RMS dτ/dt lower on " << rms_lower << "/" << n2 << "; Σ peak lower on " << peak_lower
-      << "/" << n2 << ".\n\n";
+      << "/" << n2 << " (humanized). Path: completion time at most "
+      << (n_path > 0 ? fmt(dt_path_max, 2) : na_text) << " s from traditional's (its lag bound "
+      << "lets it finish up to lag_max_s later); Σ RMS dτ/dt lower on " << rms_lower_path << "/"
+      << n_path << ".\n\n";
 
   out << "### Table 3: further metrics (mean over repetitions)\n\n"
       << "Σ joint RMS = Σ_j sqrt(mean((dτ_j/dt)²)) [N·m/s]; fidelity = distance of the executed "
