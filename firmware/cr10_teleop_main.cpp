@@ -261,7 +261,10 @@ int main(int argc, char** argv) {
                realtime ? ", real time" : ", lockstep");
   const cr10::app::RunSummary summary =
       cr10::app::run_session(config, *joystick.joystick, *link.link, options);
+  // run_session deactivated the link (the robot stopped and disabled); shutdown() joins its I/O
+  // threads and closes the transport before the summary is printed.
   joystick.joystick->shutdown();
+  link.link->shutdown();
   if (!summary.error.empty()) {
     std::fprintf(stderr, "cr10-teleop: %s\n", summary.error.c_str());
     return 1;
