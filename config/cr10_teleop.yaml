@@ -56,8 +56,8 @@ task:
 
 ik:
   lambda_min: 0.001          # DLS damping far from singularities
-  lambda_max: 0.06           # DLS damping at a singularity (default: 0.05)
-  sigma_threshold: 0.08      # smallest singular value below which the damping rises (default: 0.05)
+  lambda_max: 0.05           # DLS damping at a singularity
+  sigma_threshold: 0.05      # smallest singular value below which the damping rises
 
 workspace:                   # axis-aligned box for the TCP in base_link [m]
   min_m: [-1.1, -1.1, 0.05]

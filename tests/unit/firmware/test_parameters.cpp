@@ -198,11 +198,10 @@ TEST_CASE("the tables' defaults are those of the structs and of default_teleop_c
 
 TEST_CASE("the shipped files write the tables' defaults", "[config][parameters]") {
   const TeleopConfig shipped = cr10::config::load_teleop_config(kConfigDir + "/cr10_teleop.yaml");
-  // The only values the shipped file sets away from the defaults (its comments say so): it damps
-  // the DLS more, and from a larger singular value, than the built-in default.
-  const std::vector<std::string> deliberate = {"ik.lambda_max", "ik.sigma_threshold"};
+  // The shipped file is the defaults, written out: what the study, the range table
+  // (docs/numerics.md) and the tests measured is what an installation runs.
   for (const Section<TeleopConfig>& s : cr10::config::teleop_sections()) {
-    check_values(s, shipped, deliberate, "config/cr10_teleop.yaml");
+    check_values(s, shipped, {}, "config/cr10_teleop.yaml");
   }
   for (const Section<Cr10Model>& s : cr10::config::model_sections()) {
     check_values(s, shipped.model, {}, "config/cr10_model.yaml");
