@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <optional>
 
 namespace cr10::config {
@@ -33,6 +34,11 @@ hal::DobotLinkConfig load_dobot_link_config(const YAML::Node& link_section,
   if (link_section && link_section.IsMap() && link_section["dobot"]) {
     section.emplace(link_section["dobot"], "link.dobot", source);
     const YamlReader& d = *section;
+    // Ranges are the link's own (hal_codec/dobot_config.hpp, dobot_ranges): one declaration.
+    namespace r = hal::dobot_ranges;
+    const auto range = [](hal::DobotFieldRange f) { return Range{f.min, f.max}; };
+    const auto lo_port = static_cast<std::int64_t>(r::kPort.min);
+    const auto hi_port = static_cast<std::int64_t>(r::kPort.max);
     if (!d.is_map()) {
       d.fail("must be a map");
     }
@@ -40,27 +46,32 @@ hal::DobotLinkConfig load_dobot_link_config(const YAML::Node& link_section,
     const std::string dialect = d.get_choice_or("dialect", {"v3", "v4"}, "v4");
     cfg.dialect = dialect == "v3" ? hal::DobotLinkConfig::kV3 : hal::DobotLinkConfig::kV4;
     cfg.dashboard_port =
-        static_cast<int>(d.get_int_or("dashboard_port", 1, 65535, cfg.dashboard_port));
-    cfg.motion_port = static_cast<int>(d.get_int_or("motion_port", 1, 65535, cfg.motion_port));
+        static_cast<int>(d.get_int_or("dashboard_port", lo_port, hi_port, cfg.dashboard_port));
+    cfg.motion_port =
+        static_cast<int>(d.get_int_or("motion_port", lo_port, hi_port, cfg.motion_port));
     cfg.feedback_port =
-        static_cast<int>(d.get_int_or("feedback_port", 1, 65535, cfg.feedback_port));
-    const auto n = d.get_int_or("servo_every_n_ticks", 0, 100, 0);
+        static_cast<int>(d.get_int_or("feedback_port", lo_port, hi_port, cfg.feedback_port));
+    const auto n = d.get_int_or("servo_every_n_ticks", 0,
+                                static_cast<std::int64_t>(r::kServoEveryNTicks.max), 0);
     automatic = n == 0;
     if (!automatic) {
       cfg.servo_every_n_ticks = static_cast<int>(n);
     }
-    cfg.servo_gain = d.get_double_or("servo_gain", {200.0, 1000.0}, cfg.servo_gain);
-    cfg.servo_lookahead = d.get_double_or("servo_lookahead", {20.0, 100.0}, cfg.servo_lookahead);
+    cfg.servo_gain = d.get_double_or("servo_gain", range(r::kServoGain), cfg.servo_gain);
+    cfg.servo_lookahead =
+        d.get_double_or("servo_lookahead", range(r::kServoLookahead), cfg.servo_lookahead);
     cfg.connect_timeout_s =
-        d.get_double_or("connect_timeout_s", {0.01, 60.0}, cfg.connect_timeout_s);
+        d.get_double_or("connect_timeout_s", range(r::kConnectTimeout_s), cfg.connect_timeout_s);
     cfg.command_timeout_s =
-        d.get_double_or("command_timeout_s", {0.01, 60.0}, cfg.command_timeout_s);
-    cfg.enable_timeout_s = d.get_double_or("enable_timeout_s", {0.01, 120.0}, cfg.enable_timeout_s);
-    cfg.reconnect_backoff_min_s =
-        d.get_double_or("reconnect_backoff_min_s", {0.001, 60.0}, cfg.reconnect_backoff_min_s);
-    cfg.reconnect_backoff_max_s =
-        d.get_double_or("reconnect_backoff_max_s", {0.001, 600.0}, cfg.reconnect_backoff_max_s);
-    cfg.enable_load_kg = d.get_double_or("enable_load_kg", {-1.0, 20.0}, cfg.enable_load_kg);
+        d.get_double_or("command_timeout_s", range(r::kCommandTimeout_s), cfg.command_timeout_s);
+    cfg.enable_timeout_s =
+        d.get_double_or("enable_timeout_s", range(r::kEnableTimeout_s), cfg.enable_timeout_s);
+    cfg.reconnect_backoff_min_s = d.get_double_or(
+        "reconnect_backoff_min_s", range(r::kReconnectBackoffMin_s), cfg.reconnect_backoff_min_s);
+    cfg.reconnect_backoff_max_s = d.get_double_or(
+        "reconnect_backoff_max_s", range(r::kReconnectBackoffMax_s), cfg.reconnect_backoff_max_s);
+    cfg.enable_load_kg =
+        d.get_double_or("enable_load_kg", range(r::kEnableLoad_kg), cfg.enable_load_kg);
     d.finish();
     if (cfg.reconnect_backoff_max_s < cfg.reconnect_backoff_min_s) {
       const bool max_given = d.holds("reconnect_backoff_max_s");

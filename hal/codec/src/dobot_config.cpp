@@ -1,6 +1,7 @@
 #include "hal_codec/dobot_config.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "hal_codec/dobot_reply.hpp"
@@ -12,29 +13,39 @@ double servo_period_s(const DobotLinkConfig& cfg) noexcept {
 }
 
 bool validate(const DobotLinkConfig& cfg, std::string& error) {
+  namespace r = dobot_ranges;
   auto bad = [&error](const char* key, const std::string& why) {
     error = std::string(key) + ": " + why;
     return false;
   };
-  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
-  auto port_ok = [](int p) { return p > 0 && p < 65536; };
+  auto num = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return std::string(buf);
+  };
+  auto in = [](double v, DobotFieldRange range) {
+    return std::isfinite(v) && v >= range.min && v <= range.max;
+  };
+  auto out_of = [&num](double v, DobotFieldRange range, const char* unit) {
+    return num(v) + unit + " not in [" + num(range.min) + ", " + num(range.max) + "]" + unit;
+  };
   if (cfg.host.empty()) {
     return bad("host", "empty");
   }
-  if (!port_ok(cfg.dashboard_port)) {
-    return bad("dashboard_port", std::to_string(cfg.dashboard_port) + " not in [1, 65535]");
+  if (!in(cfg.dashboard_port, r::kPort)) {
+    return bad("dashboard_port", out_of(cfg.dashboard_port, r::kPort, ""));
   }
-  if (cfg.dialect == dobot::Dialect::kV3 && !port_ok(cfg.motion_port)) {
-    return bad("motion_port", std::to_string(cfg.motion_port) + " not in [1, 65535]");
+  if (cfg.dialect == dobot::Dialect::kV3 && !in(cfg.motion_port, r::kPort)) {
+    return bad("motion_port", out_of(cfg.motion_port, r::kPort, ""));
   }
-  if (!port_ok(cfg.feedback_port)) {
-    return bad("feedback_port", std::to_string(cfg.feedback_port) + " not in [1, 65535]");
+  if (!in(cfg.feedback_port, r::kPort)) {
+    return bad("feedback_port", out_of(cfg.feedback_port, r::kPort, ""));
   }
-  if (cfg.servo_every_n_ticks < 1 || cfg.servo_every_n_ticks > 100) {
-    return bad("servo_every_n_ticks", std::to_string(cfg.servo_every_n_ticks) + " not in [1, 100]");
+  if (!in(cfg.servo_every_n_ticks, r::kServoEveryNTicks)) {
+    return bad("servo_every_n_ticks", out_of(cfg.servo_every_n_ticks, r::kServoEveryNTicks, ""));
   }
-  if (!in(cfg.tick_period_s, 0.001, 0.05)) {
-    return bad("tick_period_s", std::to_string(cfg.tick_period_s) + " s not in [0.001, 0.05]");
+  if (!in(cfg.tick_period_s, r::kTickPeriod_s)) {
+    return bad("tick_period_s", out_of(cfg.tick_period_s, r::kTickPeriod_s, " s"));
   }
   // ServoJ `t` range: V3 [0.02, 3600] s; V4 [0.004, 3600] s from V4.6.0 (interface guides).
   const double t = servo_period_s(cfg);
@@ -47,34 +58,40 @@ bool validate(const DobotLinkConfig& cfg, std::string& error) {
                    std::to_string(static_cast<int>(std::ceil(t_min / cfg.tick_period_s - 1e-9))) +
                    " ticks or more");
   }
-  if (!in(cfg.servo_gain, 200.0, 1000.0)) {
-    return bad("servo_gain", std::to_string(cfg.servo_gain) + " not in [200, 1000]");
+  if (!in(cfg.servo_gain, r::kServoGain)) {
+    return bad("servo_gain", out_of(cfg.servo_gain, r::kServoGain, ""));
   }
-  if (!in(cfg.servo_lookahead, 20.0, 100.0)) {
-    return bad("servo_lookahead", std::to_string(cfg.servo_lookahead) + " not in [20, 100]");
+  if (!in(cfg.servo_lookahead, r::kServoLookahead)) {
+    return bad("servo_lookahead", out_of(cfg.servo_lookahead, r::kServoLookahead, ""));
   }
-  if (!in(cfg.connect_timeout_s, 1e-3, 60.0)) {
-    return bad("connect_timeout_s", "not in (0, 60] s");
+  if (!in(cfg.connect_timeout_s, r::kConnectTimeout_s)) {
+    return bad("connect_timeout_s", out_of(cfg.connect_timeout_s, r::kConnectTimeout_s, " s"));
   }
-  if (!in(cfg.command_timeout_s, 1e-3, 60.0)) {
-    return bad("command_timeout_s", "not in (0, 60] s");
+  if (!in(cfg.command_timeout_s, r::kCommandTimeout_s)) {
+    return bad("command_timeout_s", out_of(cfg.command_timeout_s, r::kCommandTimeout_s, " s"));
   }
-  if (!in(cfg.servo_ack_timeout_s, 0.01, 5.0)) {
-    return bad("servo_ack_timeout_s",
-               std::to_string(cfg.servo_ack_timeout_s) + " s not in [0.01, 5]");
+  if (!in(cfg.servo_ack_timeout_s, r::kServoAckTimeout_s)) {
+    return bad("servo_ack_timeout_s", out_of(cfg.servo_ack_timeout_s, r::kServoAckTimeout_s, " s"));
   }
-  if (!in(cfg.enable_timeout_s, 1e-3, 120.0)) {
-    return bad("enable_timeout_s", "not in (0, 120] s");
+  if (!in(cfg.enable_timeout_s, r::kEnableTimeout_s)) {
+    return bad("enable_timeout_s", out_of(cfg.enable_timeout_s, r::kEnableTimeout_s, " s"));
   }
-  if (!in(cfg.reconnect_backoff_min_s, 1e-3, 60.0) ||
-      !in(cfg.reconnect_backoff_max_s, cfg.reconnect_backoff_min_s, 600.0)) {
-    return bad("reconnect_backoff_min_s", "need 0 < min <= max <= 600 s");
+  if (!in(cfg.reconnect_backoff_min_s, r::kReconnectBackoffMin_s)) {
+    return bad("reconnect_backoff_min_s",
+               out_of(cfg.reconnect_backoff_min_s, r::kReconnectBackoffMin_s, " s"));
   }
-  if (!in(cfg.io_poll_interval_s, 1e-4, 0.01)) {
-    return bad("io_poll_interval_s", "not in [0.0001, 0.01] s");
+  if (!in(cfg.reconnect_backoff_max_s, r::kReconnectBackoffMax_s)) {
+    return bad("reconnect_backoff_max_s",
+               out_of(cfg.reconnect_backoff_max_s, r::kReconnectBackoffMax_s, " s"));
   }
-  if (!std::isfinite(cfg.enable_load_kg) || cfg.enable_load_kg > 100.0) {
-    return bad("enable_load_kg", "not finite or above 100 kg");
+  if (cfg.reconnect_backoff_max_s < cfg.reconnect_backoff_min_s) {
+    return bad("reconnect_backoff_min_s", "need min <= reconnect_backoff_max_s");
+  }
+  if (!in(cfg.io_poll_interval_s, r::kIoPollInterval_s)) {
+    return bad("io_poll_interval_s", out_of(cfg.io_poll_interval_s, r::kIoPollInterval_s, " s"));
+  }
+  if (!in(cfg.enable_load_kg, r::kEnableLoad_kg)) {
+    return bad("enable_load_kg", out_of(cfg.enable_load_kg, r::kEnableLoad_kg, " kg"));
   }
   return true;
 }

@@ -39,7 +39,33 @@ struct DobotLinkConfig {
   double enable_load_kg = -1.0;          //!< EnableRobot(load) if >= 0, else EnableRobot() [kg]
 };
 
-//! Checks every field's range. Returns false with "key: reason" in `error`.
+//! The closed range of one numeric field of DobotLinkConfig.
+struct DobotFieldRange {
+  double min;
+  double max;
+};
+
+//! The ranges of DobotLinkConfig's numeric fields, declared once: validate() checks them and the
+//! configuration loader (section link.dobot) reads with them.
+namespace dobot_ranges {
+inline constexpr DobotFieldRange kPort{1.0, 65535.0};
+inline constexpr DobotFieldRange kServoEveryNTicks{1.0, 100.0};
+inline constexpr DobotFieldRange kTickPeriod_s{0.001, 0.05};
+inline constexpr DobotFieldRange kServoGain{200.0, 1000.0};     // ServoJ gain (interface guides)
+inline constexpr DobotFieldRange kServoLookahead{20.0, 100.0};  // lookahead_time / aheadtime
+inline constexpr DobotFieldRange kConnectTimeout_s{0.01, 60.0};
+inline constexpr DobotFieldRange kCommandTimeout_s{0.01, 60.0};
+inline constexpr DobotFieldRange kServoAckTimeout_s{0.01, 5.0};
+inline constexpr DobotFieldRange kEnableTimeout_s{0.01, 120.0};
+inline constexpr DobotFieldRange kReconnectBackoffMin_s{0.001, 60.0};
+inline constexpr DobotFieldRange kReconnectBackoffMax_s{0.001, 600.0};
+inline constexpr DobotFieldRange kIoPollInterval_s{1e-4, 0.01};
+//! EnableRobot(load): the CR10 carries 10 kg; below 0 means EnableRobot() without a load.
+inline constexpr DobotFieldRange kEnableLoad_kg{-1.0, 20.0};
+}  // namespace dobot_ranges
+
+//! Checks every field's range (dobot_ranges) and the rules between fields (backoff min <= max,
+//! the dialect's minimum ServoJ t). Returns false with "key: reason" in `error`.
 bool validate(const DobotLinkConfig& cfg, std::string& error);
 
 //! The ServoJ `t` the link sends: servo_every_n_ticks * tick_period_s [s].
