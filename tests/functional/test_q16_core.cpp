@@ -27,6 +27,7 @@
 #include "firmware/control_core.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -147,13 +148,6 @@ std::vector<std::pair<ctl::q16_t, ctl::q16_t>> study_stick_q16(
   }
   js.joystick->shutdown();
   return out;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
 }
 
 std::string error_of(const std::string& yaml) {
@@ -408,5 +402,5 @@ TEST_CASE("the study-pattern fixture of test_shaping_q16 is the study's stick in
     std::ofstream(kFixture, std::ios::binary) << text;
   }
   INFO("regenerate with CR10_WRITE_Q16_FIXTURE=1 test_q16_core \"[fixture]\"");
-  CHECK(read_text(kFixture) == text);
+  CHECK(cr10::test::slurp(kFixture) == text);
 }

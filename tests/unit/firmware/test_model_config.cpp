@@ -9,6 +9,7 @@
 
 #include "config/model_config.hpp"
 #include "control/kinematics.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -18,13 +19,6 @@ using cr10::control::Cr10Model;
 using cr10::control::kJoints;
 
 const std::string kModelFile = std::string(CR10_SOURCE_DIR) + "/config/cr10_model.yaml";
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Same steps as load_model_file, on text.
 Cr10Model load_text(const std::string& text) {
@@ -108,7 +102,7 @@ TEST_CASE("explicit position limits are read per joint", "[config]") {
 }
 
 TEST_CASE("invalid model files are rejected with the key path and the reason", "[config]") {
-  const std::string good = read_text(kModelFile);
+  const std::string good = cr10::test::slurp(kModelFile);
   REQUIRE_FALSE(good.empty());
   struct Case {
     const char* what;

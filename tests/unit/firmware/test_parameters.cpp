@@ -16,6 +16,7 @@
 #include "config/parameters.hpp"
 #include "config/teleop_config.hpp"
 #include "control/cr10_model.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -27,13 +28,6 @@ using cr10::config::TeleopConfig;
 using cr10::control::Cr10Model;
 
 const std::string kConfigDir = std::string(CR10_SOURCE_DIR) + "/config";
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::string full_key(std::string_view section, std::string_view key) {
   std::string out(section);
@@ -328,7 +322,8 @@ TEST_CASE("every key of the tables loads at its default and choices follow the e
 
 TEST_CASE("docs/configuration.md holds the tables generated from the parameters",
           "[config][parameters][docs]") {
-  const std::string doc = read_text(std::string(CR10_SOURCE_DIR) + "/docs/configuration.md");
+  const std::string doc =
+      cr10::test::slurp(std::string(CR10_SOURCE_DIR) + "/docs/configuration.md");
   const std::size_t begin = doc.find(cr10::config::kDocsBeginMarker);
   const std::size_t end_marker = doc.find(cr10::config::kDocsEndMarker);
   REQUIRE(begin != std::string::npos);

@@ -25,13 +25,6 @@ using cr10::config::YamlReader;
 
 const std::string kConfigDir = std::string(CR10_SOURCE_DIR) + "/config";
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 std::filesystem::path temp_dir() {
   static const std::filesystem::path dir = cr10::test::process_temp_dir("teleop_config_test");
   return dir;
@@ -118,7 +111,7 @@ TEST_CASE("a key given twice in a nested map is an error naming both lines", "[c
 }
 
 TEST_CASE("the shipped files reject a duplicated period_s or safety section", "[config]") {
-  const std::string shipped = read_text(kConfigDir + "/cr10_teleop.yaml");
+  const std::string shipped = cr10::test::slurp(kConfigDir + "/cr10_teleop.yaml");
   REQUIRE_THAT(error_of(shipped), Catch::Matchers::Equals("(no error)"));
   const int tick = line_of(shipped, "tick:");
   const int safety = line_of(shipped, "safety:");
@@ -136,7 +129,7 @@ TEST_CASE("the shipped files reject a duplicated period_s or safety section", "[
                                        std::to_string(safety) + ")"));
 
   // The CR10 model file, loaded through model_file, is checked the same way.
-  const std::string model = read_text(kConfigDir + "/cr10_model.yaml");
+  const std::string model = cr10::test::slurp(kConfigDir + "/cr10_model.yaml");
   const int gravity = line_of(model, "  gravity_mps2:");
   const std::filesystem::path model_path = temp_dir() / "dup_model.yaml";
   std::ofstream(model_path) << model << "  gravity_mps2: 9.0\n";
