@@ -16,6 +16,12 @@ cr10_test(test_stop_process SOURCES test_stop_process.cpp LIBS Threads::Threads)
 add_dependencies(test_stop_process cr10-teleop cr10-sim)
 target_compile_definitions(test_stop_process PRIVATE
   CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>" CR10_SIM_BIN="$<TARGET_FILE:cr10-sim>")
+# The log's send stamps against cr10-sim's ServoJ arrivals on loopback (processes, ports
+# 39860-39888); [.timing]: joystick event -> ServoJ received (docs/performance.md section 4).
+cr10_test(test_send_stamps SOURCES test_send_stamps.cpp LIBS Threads::Threads)
+add_dependencies(test_send_stamps cr10-teleop cr10-sim)
+target_compile_definitions(test_send_stamps PRIVATE
+  CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>" CR10_SIM_BIN="$<TARGET_FILE:cr10-sim>")
 # Re-activation on the run loop's activation thread while the tick keeps its period.
 cr10_test(test_link_activation
   SOURCES test_link_activation.cpp

@@ -392,8 +392,7 @@ TEST_CASE("threaded CanopenLink: I/O thread brings the drives up and streams in 
     cmd.q_rad[0] = start[0] + 0.05 * std::min(1.0, k / 40.0);
     cmd.tick_time_ns = now;
     cmd.sequence = ++seq;
-    std::int64_t sent = 0;
-    CHECK(link.write(cmd, sent) == cr10::hal::DeviceStatus::kOk);
+    CHECK(link.write(cmd) == cr10::hal::DeviceStatus::kOk);
     last = link.read(now, fb);
     std::this_thread::sleep_for(std::chrono::milliseconds(8));
   }

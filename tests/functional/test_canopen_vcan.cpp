@@ -108,8 +108,7 @@ TEST_CASE("vcan: CanopenLink brings six simulated drives up and streams over Soc
       cmd.q_rad[5] = q0[5] + 0.05 * std::min(1.0, k / 40.0);
       cmd.tick_time_ns = now;
       cmd.sequence = static_cast<std::uint64_t>(k + 1);
-      std::int64_t sent = 0;
-      CHECK(link.write(cmd, sent) == cr10::hal::DeviceStatus::kOk);
+      CHECK(link.write(cmd) == cr10::hal::DeviceStatus::kOk);
       last = link.read(now, fb);
       std::this_thread::sleep_for(std::chrono::milliseconds(8));
     }

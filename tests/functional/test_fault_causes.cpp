@@ -129,15 +129,14 @@ class TapLink final : public hal::RobotLink {
     out = fb;
     return st;
   }
-  hal::DeviceStatus write(const hal::ServoCommand& cmd, std::int64_t& sent_ns) noexcept override {
-    sent_ns = cmd.tick_time_ns;
+  hal::DeviceStatus write(const hal::ServoCommand& cmd) noexcept override {
     if (cut) {
       return hal::DeviceStatus::kDisconnected;
     }
     if (refuse_writes) {
       return hal::DeviceStatus::kFault;
     }
-    const hal::DeviceStatus st = sim_.write(cmd, sent_ns);
+    const hal::DeviceStatus st = sim_.write(cmd);
     if (st == hal::DeviceStatus::kOk) {
       ++accepted;
     }

@@ -112,7 +112,7 @@ class SlowActivationLink final : public cr10::hal::RobotLink {
     }
     return DeviceStatus::kOk;
   }
-  DeviceStatus write(const cr10::hal::ServoCommand& cmd, std::int64_t& sent_ns) noexcept override {
+  DeviceStatus write(const cr10::hal::ServoCommand& cmd) noexcept override {
     double step = 0.0;
     for (std::size_t i = 0; i < q_.size(); ++i) {
       step = std::max(step, std::abs(cmd.q_rad[i] - q_[i]));
@@ -129,7 +129,6 @@ class SlowActivationLink final : public cr10::hal::RobotLink {
       ++moves_after_reactivation_;
     }
     q_ = cmd.q_rad;
-    sent_ns = cmd.tick_time_ns;
     return DeviceStatus::kOk;
   }
   void deactivate() noexcept override { active_.store(false); }
@@ -216,7 +215,7 @@ class FailingLink final : public cr10::hal::RobotLink {
   DeviceStatus read(std::int64_t, cr10::hal::RobotFeedback&) noexcept override {
     return DeviceStatus::kDisconnected;
   }
-  DeviceStatus write(const cr10::hal::ServoCommand&, std::int64_t&) noexcept override {
+  DeviceStatus write(const cr10::hal::ServoCommand&) noexcept override {
     return DeviceStatus::kDisconnected;
   }
   void deactivate() noexcept override {}

@@ -161,8 +161,8 @@ class TamperLink final : public hal::RobotLink {
     }
     return s;
   }
-  hal::DeviceStatus write(const hal::ServoCommand& cmd, std::int64_t& sent) noexcept override {
-    return inner_.write(cmd, sent);
+  hal::DeviceStatus write(const hal::ServoCommand& cmd) noexcept override {
+    return inner_.write(cmd);
   }
   void deactivate() noexcept override { inner_.deactivate(); }
   void shutdown() noexcept override { inner_.shutdown(); }

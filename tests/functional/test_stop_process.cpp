@@ -412,7 +412,7 @@ TEST_CASE("re-arm after the arm moved 30 degrees while the link was down: never 
   REQUIRE(back < log.rows.size());
   std::size_t first_sent = log.rows.size();
   for (std::size_t k = back; k < log.rows.size(); ++k) {
-    if (log.num(k, "latency_ns") >= 0.0) {  // a command was sent on this tick
+    if (log.num(k, "cmd_seq") > 0.0) {  // a command was written on this tick
       first_sent = k;
       break;
     }

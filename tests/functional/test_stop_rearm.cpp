@@ -49,12 +49,14 @@ class ManualLink final : public hal::RobotLink {
     out = fb;
     return status;
   }
-  hal::DeviceStatus write(const hal::ServoCommand& cmd, std::int64_t& sent_ns) noexcept override {
-    sent_ns = cmd.tick_time_ns;
+  hal::DeviceStatus write(const hal::ServoCommand& cmd) noexcept override {
     if (status == hal::DeviceStatus::kDisconnected) {
       return status;
     }
     sent.push_back(cmd);
+    fb.sent_sequence = cmd.sequence;  // sent at once, at the tick's time
+    fb.sent_time_ns = cmd.tick_time_ns;
+    ++fb.sent_count;
     if (follow) {
       fb.q_rad = cmd.q_rad;
     }

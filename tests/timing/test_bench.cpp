@@ -96,10 +96,11 @@ class EchoLink final : public cr10::hal::RobotLink {
     out = fb_;
     return cr10::hal::DeviceStatus::kOk;
   }
-  cr10::hal::DeviceStatus write(const cr10::hal::ServoCommand& cmd,
-                                std::int64_t& sent_time_ns) noexcept override {
+  cr10::hal::DeviceStatus write(const cr10::hal::ServoCommand& cmd) noexcept override {
     fb_.q_rad = cmd.q_rad;
-    sent_time_ns = cmd.tick_time_ns;
+    fb_.sent_sequence = cmd.sequence;  // sent at once, at the tick's time
+    fb_.sent_time_ns = cmd.tick_time_ns;
+    ++fb_.sent_count;
     return cr10::hal::DeviceStatus::kOk;
   }
   void shutdown() noexcept override {}

@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
   std::uint64_t chaos_seed = 0;
   double chaos_rate_per_min = 6.0;
   double chaos_start_s = 2.0;
+  std::string servoj_log_path;
 
   app.add_option("--dialect", dialect, "protocol dialect: v3 (CR) or v4 (CR A)")
       ->check(CLI::IsMember({"v3", "v4"}, CLI::ignore_case))
@@ -162,6 +163,10 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration_s, "run this long, then exit [s] (0 = until Ctrl-C)")
       ->check(CLI::Range(0.0, 1e7))
       ->capture_default_str();
+  app.add_option("--servoj-log", servoj_log_path,
+                 "at exit, write every accepted ServoJ to FILE, one line each in arrival order: "
+                 "arrival_ns (CLOCK_MONOTONIC right after recv() returned it) and q1..q6 [deg] "
+                 "(the first 100000)");
   app.add_option("--status-every", status_every_s, "print counters this often [s] (0 = never)")
       ->check(CLI::Range(0.0, 3600.0));
 
@@ -294,5 +299,24 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "\n");
   }
   sim.stop();
+  if (!servoj_log_path.empty()) {
+    std::FILE* f = std::fopen(servoj_log_path.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "cr10-sim: cannot write %s\n", servoj_log_path.c_str());
+      return 1;
+    }
+    std::fprintf(f, "arrival_ns,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n");
+    for (const cr10::hal::SimServoRecord& r : sim.servo_log()) {
+      std::fprintf(f, "%lld", static_cast<long long>(r.receive_time_ns));
+      for (const double q : r.q_deg) {
+        std::fprintf(f, ",%.6f", q);
+      }
+      std::fprintf(f, "\n");
+    }
+    if (std::fclose(f) != 0) {
+      std::fprintf(stderr, "cr10-sim: cannot write %s\n", servoj_log_path.c_str());
+      return 1;
+    }
+  }
   return 0;
 }

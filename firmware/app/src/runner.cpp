@@ -236,6 +236,9 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     } else {
       info = timer.wait_next();
     }
+    if (core.stats().ticks == 0) {
+      summary.t0_ns = info.wake_ns;
+    }
     core.tick(info.wake_ns, static_cast<std::uint32_t>(info.missed));
     if (manual != nullptr && ring->size_approx() > firmware::kRecordRingCapacity / 2) {
       logger.drain();
@@ -316,6 +319,9 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
   summary.record_drops = st.record_drops;
   summary.faults_entered = st.faults_entered;
   summary.commands_sent = st.commands_sent;
+  summary.realtime = options.realtime;
+  summary.commands_out = st.commands_out;
+  summary.commands_dropped = st.commands_dropped;
   summary.final_state = core.state();
   summary.faults = core.faults();
   summary.fault_causes_seen = path.faults_seen;
@@ -366,6 +372,16 @@ void print_summary(const RunSummary& s, std::FILE* out) {
   std::fprintf(out,
                "latency          median %.3f ms, max %.3f ms (joystick sample -> command sent)\n",
                s.latency_median_ns * 1e-6, s.latency_max_ns * 1e-6);
+  std::fprintf(out,
+               "commands         %llu written and accepted, %llu sent, %llu dropped (superseded "
+               "or never sent)\n",
+               static_cast<unsigned long long>(s.commands_sent),
+               static_cast<unsigned long long>(s.commands_out),
+               static_cast<unsigned long long>(s.commands_dropped));
+  if (s.realtime) {
+    std::fprintf(out, "log time 0       CLOCK_MONOTONIC %lld ns (the first tick)\n",
+                 static_cast<long long>(s.t0_ns));
+  }
   std::fprintf(out, "completion time  %.3f s (TCP speed > %.3f m/s)\n", s.completion_time_s,
                estimation::kMotionThreshold_mps);
   if (s.beta_ok) {

@@ -266,6 +266,29 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   // ---- 1. Sample: latest joystick state and robot feedback (non-blocking snapshots). ----
   const hal::DeviceStatus joy_status = joystick_.read(now_ns, joy_);
   const hal::DeviceStatus fb_status = link_.read(now_ns, feedback_);
+  // The newest of this core's commands the link sent since the last read (the send happens
+  // after write() returns), paired by sequence with the input time it was written with.
+  std::uint64_t sent_seq = 0;
+  std::int64_t sent_ns = -1;
+  std::int64_t latency_ns = -1;
+  if (feedback_.sent_count != sent_count_seen_) {
+    const std::uint64_t sent_now = feedback_.sent_count - sent_count_seen_;
+    sent_count_seen_ = feedback_.sent_count;
+    const std::uint64_t s = feedback_.sent_sequence;
+    if (s > sent_sequence_seen_ && s <= command_sequence_) {
+      const std::uint64_t span = s - sent_sequence_seen_;  // commands since the last one sent
+      const std::uint64_t out = std::min(sent_now, span);
+      stats_.commands_out += out;
+      stats_.commands_dropped += span - out;
+      sent_sequence_seen_ = s;
+      sent_seq = s;
+      sent_ns = feedback_.sent_time_ns;
+      const CommandMemo& memo = commands_[s % kCommandMemory];
+      if (memo.sequence == s && memo.input_time_ns >= 0 && sent_ns >= 0) {
+        latency_ns = sent_ns - memo.input_time_ns;
+      }
+    }
+  }
   stamp(Stage::kSample, t_stage);
 
   // ---- 2. Supervise: watchdogs, deadman, device and numeric faults, state machine. ----
@@ -602,7 +625,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   // where it is measured is refused and replaced by the hold at the measured joints; a step
   // beyond the joint speed limits is refused likewise; stopped in FAULT without valid feedback,
   // nothing is sent.
-  std::int64_t sent_ns = -1;
+  std::uint64_t cmd_seq = 0;
   if (initialized_ && fb_ok &&
       (limiter_.q_cmd_rad() - q_meas).cwiseAbs().maxCoeff() > config_.tracking_error_max_rad) {
     enter_fault(kFaultTracking);
@@ -633,11 +656,12 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
     cmd.tick_time_ns = now_ns;
     cmd.input_time_ns = joy_.receive_time_ns;
     cmd.sequence = ++command_sequence_;
-    const hal::DeviceStatus ws = link_.write(cmd, sent_ns);
+    cmd_seq = cmd.sequence;
+    commands_[cmd.sequence % kCommandMemory] = {cmd.sequence, joy_ok ? joy_.receive_time_ns : -1};
+    const hal::DeviceStatus ws = link_.write(cmd);
     if (ws == hal::DeviceStatus::kOk) {
       ++stats_.commands_sent;
     } else {
-      sent_ns = -1;
       if (ws != hal::DeviceStatus::kNotReady || state_ == CoreState::kActive) {
         enter_fault(ws == hal::DeviceStatus::kFault && robot_fault(feedback_) ? kFaultRobot
                                                                               : kFaultLink);
@@ -668,8 +692,10 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   record_.q_rad = feedback_.q_rad;
   record_.tau_nm = feedback_.tau_nm;
   record_.input_time_ns = joy_.receive_time_ns - t0_ns_;
+  record_.cmd_sequence = cmd_seq;
+  record_.sent_sequence = sent_seq;
   record_.sent_time_ns = sent_ns >= 0 ? sent_ns - t0_ns_ : -1;
-  record_.latency_ns = (sent_ns >= 0 && joy_ok) ? sent_ns - joy_.receive_time_ns : -1;
+  record_.latency_ns = latency_ns;
   record_.missed = missed;
   record_.events = events;
   record_.lag_m = path.lag_m;

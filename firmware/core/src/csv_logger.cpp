@@ -46,7 +46,7 @@ const char* csv_header() noexcept {
          "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,"
          "tau1_nm,tau2_nm,tau3_nm,tau4_nm,tau5_nm,tau6_nm,"
          "tcp_x_m,tcp_y_m,tcp_z_m,tcp_cmd_x_m,tcp_cmd_y_m,tcp_cmd_z_m,"
-         "input_t_s,sent_t_s,latency_ns,compute_ns,missed,events,fault_causes,"
+         "input_t_s,cmd_seq,sent_seq,sent_t_s,latency_ns,compute_ns,missed,events,fault_causes,"
          "lag_m,lag_s,ref_s_m,ref_x_m,ref_y_m,intended_x_m,intended_y_m,path_curvature_per_m,"
          "path_flags";
 }
@@ -100,7 +100,15 @@ void format_csv_row(const TickRecord& r, const control::Cr10Model& model, std::s
   s += ',';
   append(s, 'f', 6, static_cast<double>(r.input_time_ns) * 1e-9);
   s += ',';
-  append(s, 'f', 6, static_cast<double>(r.sent_time_ns) * 1e-9);
+  append_int(s, static_cast<long long>(r.cmd_sequence));
+  s += ',';
+  append_int(s, static_cast<long long>(r.sent_sequence));
+  s += ',';
+  if (r.sent_time_ns >= 0) {
+    append(s, 'f', 9, static_cast<double>(r.sent_time_ns) * 1e-9);
+  } else {
+    s += "-1";  // nothing sent since the previous tick
+  }
   s += ',';
   append_int(s, r.latency_ns);
   s += ',';

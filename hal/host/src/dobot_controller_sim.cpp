@@ -519,6 +519,7 @@ struct DobotControllerSim::Impl {
       if (c.port == Port::kFeedback) {
         continue;  // feedback ports ignore input
       }
+      now = platform::monotonic_ns();  // the requests in these bytes arrived now
       const char* p = buf;
       const char* end = buf + n;
       std::string_view text;

@@ -73,6 +73,12 @@ void SimRobotLink::clear_injections() noexcept {
   alarm_active_ = false;
 }
 
+void SimRobotLink::report_sent(RobotFeedback& out) const noexcept {
+  out.sent_sequence = sent_sequence_;
+  out.sent_time_ns = sent_time_ns_;
+  out.sent_count = accepted_;
+}
+
 void SimRobotLink::advance(std::int64_t now_ns) noexcept {
   if (!have_time_) {
     last_ns_ = now_ns;
@@ -98,6 +104,7 @@ DeviceStatus SimRobotLink::read(std::int64_t now_ns, RobotFeedback& out) noexcep
       return DeviceStatus::kNoData;
     }
     out = last_;
+    report_sent(out);
     return DeviceStatus::kOk;
   }
   RobotFeedback fb = plant_.measured(now_ns);
@@ -116,13 +123,13 @@ DeviceStatus SimRobotLink::read(std::int64_t now_ns, RobotFeedback& out) noexcep
     fb.fault_flags |= kFeedbackFaultNotEnabled;
     status = DeviceStatus::kNotReady;
   }
+  report_sent(fb);
   last_ = fb;
   out = fb;
   return status;
 }
 
-DeviceStatus SimRobotLink::write(const ServoCommand& cmd, std::int64_t& sent_time_ns) noexcept {
-  sent_time_ns = cmd.tick_time_ns;
+DeviceStatus SimRobotLink::write(const ServoCommand& cmd) noexcept {
   const std::int64_t t = have_time_ && last_ns_ > cmd.tick_time_ns ? last_ns_ : cmd.tick_time_ns;
   if (t >= disconnect_ns_) {
     return DeviceStatus::kDisconnected;
@@ -147,6 +154,9 @@ DeviceStatus SimRobotLink::write(const ServoCommand& cmd, std::int64_t& sent_tim
   plant_.set_target(cmd.q_rad);
   rejected_flag_ = false;
   ++accepted_;
+  // Applied now, in simulated time: the send stamp read() reports.
+  sent_sequence_ = cmd.sequence;
+  sent_time_ns_ = t;
   return DeviceStatus::kOk;
 }
 

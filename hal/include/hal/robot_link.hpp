@@ -60,14 +60,20 @@ class RobotLink {
   //! kOk: feedback valid (its age is now_ns - out.receive_time_ns, for the caller to judge);
   //! kNoData: none yet; kNotReady: the robot is not enabled; kDisconnected/kFault: a latched
   //! fault (out.link_fault says which), the core must stop and fault.
+  //! Whatever the status, out.sent_sequence / out.sent_time_ns are the newest command that went
+  //! out (0 / -1: none yet) and out.sent_count the commands sent so far: a backend with an I/O
+  //! thread stamps the monotonic time its sender handed the command to the transport (TCP: the
+  //! ServoJ bytes accepted by send(); CAN: the RPDOs queued), a lockstep simulation the
+  //! simulated time it applied the target. A command superseded by a newer one before the
+  //! sender took it is never sent and never reported.
   [[nodiscard]] virtual DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept = 0;
 
   //! Hands the current tick's validated joint target to the link. Non-blocking, no allocation.
-  //! `sent_time_ns` receives the monotonic time the command left (or was queued to leave) [ns].
-  //! A link that sends every N ticks keeps only the newest command; it never sends a stale one.
-  //! kNotReady before activate(); kDisconnected/kFault while a fault is latched.
-  [[nodiscard]] virtual DeviceStatus write(const ServoCommand& cmd,
-                                           std::int64_t& sent_time_ns) noexcept = 0;
+  //! It goes out later (an I/O thread) or at once (lockstep); read() reports when, by
+  //! cmd.sequence. A link that sends every N ticks keeps only the newest command; it never
+  //! sends a stale one. kNotReady before activate(); kDisconnected/kFault while a fault is
+  //! latched.
+  [[nodiscard]] virtual DeviceStatus write(const ServoCommand& cmd) noexcept = 0;
 
   //! Stops streaming and disables the robot. Idempotent.
   virtual void deactivate() noexcept = 0;

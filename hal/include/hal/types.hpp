@@ -67,6 +67,10 @@ struct RobotFeedback {
   RobotMode mode = RobotMode::kUnknown;
   std::uint32_t fault_flags = 0;            //!< FeedbackFaultBit mask (this frame)
   LinkFault link_fault = LinkFault::kNone;  //!< the link's latched cause at this read
+  // The newest command that went out (RobotLink::read(): "sent" as each backend defines it).
+  std::uint64_t sent_sequence = 0;  //!< its ServoCommand::sequence; 0 = none sent yet
+  std::int64_t sent_time_ns = -1;   //!< monotonic time it went out [ns]; -1 = none
+  std::uint64_t sent_count = 0;     //!< commands sent by the link since construction
 };
 
 //! One joint servo target, always the current tick's validated command.
@@ -74,7 +78,7 @@ struct ServoCommand {
   JointArray q_rad{};              //!< joint position target
   std::int64_t tick_time_ns = 0;   //!< monotonic time of the tick that produced it
   std::int64_t input_time_ns = 0;  //!< receive time of the joystick sample it came from
-  std::uint64_t sequence = 0;      //!< increments per command
+  std::uint64_t sequence = 0;      //!< increments per command; RobotFeedback::sent_sequence
 };
 
 }  // namespace cr10::hal

@@ -215,7 +215,8 @@ struct CanopenLink::Impl {
     phase = Phase::kFailed;
   }
 
-  void send(const CanFrame& f) noexcept {
+  // True when the transport queued the frame.
+  bool send(const CanFrame& f) noexcept {
     const CanIoStatus s = transport->send(f);
     if (s == CanIoStatus::kWouldBlock) {
       bump(st.tx_full);
@@ -225,6 +226,7 @@ struct CanopenLink::Impl {
         fail("CAN transport '%s' failed while sending", transport->name());
       }
     }
+    return s == CanIoStatus::kOk;
   }
 
   NodeState* node_by_id(std::uint8_t id) noexcept {
@@ -336,13 +338,16 @@ struct CanopenLink::Impl {
     bump(st.syncs);
   }
 
-  void send_rpdo(NodeState& n) noexcept {
+  // True when the node's RPDO was queued to the transport.
+  bool send_rpdo(NodeState& n) noexcept {
     CanFrame f;
     if (co::pack_pdo(cfg.rpdo_cob_base + n.id, cfg.rpdo, n.tx, f)) {
-      send(f);
+      const bool queued = send(f);
       bump(st.rpdos);
       n.last_cw = n.tx.controlword;
+      return queued;
     }
+    return false;
   }
 
   // One SYNC period of the bring-up or of streaming. `cmd` is the newest command (or null).
@@ -470,6 +475,7 @@ struct CanopenLink::Impl {
       }
     }
 
+    std::uint64_t new_seq = 0;  // the command whose target this cycle sends for the first time
     if (phase == Phase::kArmed) {
       if (disable_pending) {
         for (NodeState& n : nodes) {
@@ -493,6 +499,7 @@ struct CanopenLink::Impl {
               nodes[j].tx.target_position = counts[j];
             }
             last_cmd_seq = cmd->sequence;
+            new_seq = cmd->sequence;
           } else {
             latch(BusEvent::kBadCommand, 0);
             fresh = false;
@@ -506,8 +513,13 @@ struct CanopenLink::Impl {
         }
       }
     }
+    bool all_queued = true;
     for (NodeState& n : nodes) {
-      send_rpdo(n);
+      all_queued = send_rpdo(n) && all_queued;
+    }
+    if (new_seq != 0 && all_queued) {
+      // The send stamp: the RPDOs are queued (threaded: the real time now; lockstep: the tick's).
+      rt.publish_sent(new_seq, mode == Mode::kThreaded ? platform::monotonic_ns() : now);
     }
     send_sync(now);
   }
@@ -954,7 +966,7 @@ DeviceStatus CanopenLink::read(std::int64_t now_ns, RobotFeedback& out) noexcept
   return status;
 }
 
-DeviceStatus CanopenLink::write(const ServoCommand& cmd, std::int64_t& sent_time_ns) noexcept {
+DeviceStatus CanopenLink::write(const ServoCommand& cmd) noexcept {
   Impl& m = *impl_;
   if (!m.streaming.load(std::memory_order_acquire)) {
     const DeviceStatus f = m.rt.fault_status();
@@ -973,7 +985,6 @@ DeviceStatus CanopenLink::write(const ServoCommand& cmd, std::int64_t& sent_time
   } else {
     m.commands.publish(cmd);
   }
-  sent_time_ns = cmd.tick_time_ns;
   // After a fault the command still went to the drives that follow it (the controlled stop).
   return m.rt.fault_status();
 }

@@ -129,17 +129,26 @@ int connect_tcp(const std::string& host, int port, double timeout_s, std::string
   return fd;
 }
 
-// Fixed transmit buffer for one non-blocking socket.
+// Fixed transmit buffer for one non-blocking socket. The byte totals tell when a message
+// appended earlier has been handed to the socket in full (its end <= handed).
 struct TxBuffer {
   std::array<char, 8192> data{};
   std::size_t len = 0;
+  std::uint64_t appended = 0;  // bytes appended since the connection was made
+  std::uint64_t handed = 0;    // bytes send() accepted since then
 
+  void reset() noexcept {
+    len = 0;
+    appended = 0;
+    handed = 0;
+  }
   bool append(std::string_view s) noexcept {
     if (s.size() > data.size() - len) {
       return false;
     }
     std::memcpy(data.data() + len, s.data(), s.size());
     len += s.size();
+    appended += s.size();
     return true;
   }
   // Sends what the socket takes. Returns false on a socket error.
@@ -152,6 +161,7 @@ struct TxBuffer {
       const auto sent = static_cast<std::size_t>(n);
       std::memmove(data.data(), data.data() + sent, len - sent);
       len -= sent;
+      handed += sent;
     }
     return true;
   }
@@ -269,6 +279,11 @@ struct DobotTcpLink::Impl {
 
   // I/O-thread-only servo state.
   std::int64_t last_sent_tick_ns = 0;
+  // The newest ServoJ appended but not yet handed to the socket in full (0: none): its
+  // sequence and the byte total of its buffer at its end. An older one still pending when a
+  // newer is appended goes out with it and is reported through it (newest wins).
+  std::uint64_t servo_pending_seq = 0;
+  std::uint64_t servo_pending_end = 0;
   std::uint64_t frame_seq = 0;
   std::int64_t next_connect_ns = 0;
   double backoff_s = 0.0;
@@ -320,8 +335,9 @@ struct DobotTcpLink::Impl {
       close_fd(motion_fd);
       return false;
     }
-    dash_tx.len = 0;
-    motion_tx.len = 0;
+    dash_tx.reset();
+    motion_tx.reset();
+    servo_pending_seq = 0;
     dash_framer.reset();
     motion_framer.reset();
     resync.reset();
@@ -538,9 +554,11 @@ struct DobotTcpLink::Impl {
       rt.latch_now(LinkFault::kBadCommand);
       return;
     }
-    TxBuffer& tx = cfg.dialect == dobot::Dialect::kV3 ? motion_tx : dash_tx;
+    TxBuffer& tx = servo_tx();
     if (tx.append(std::string_view(buf, n))) {
       servo_sent.fetch_add(1, std::memory_order_relaxed);
+      servo_pending_seq = c.sequence;
+      servo_pending_end = tx.appended;
       if (cfg.dialect == dobot::Dialect::kV4) {
         if (ack_count == kAckRing) {
           proto_fault = LinkFault::kStreamCorrupt;
@@ -552,6 +570,17 @@ struct DobotTcpLink::Impl {
       }
     }
     last_sent_tick_ns = c.tick_time_ns;
+  }
+
+  TxBuffer& servo_tx() noexcept { return cfg.dialect == dobot::Dialect::kV3 ? motion_tx : dash_tx; }
+
+  // The send stamp: once the pending ServoJ's last byte was accepted by send(), the time now is
+  // published with its sequence (read() reports it).
+  void stamp_servo() noexcept {
+    if (servo_pending_seq != 0 && servo_tx().handed >= servo_pending_end) {
+      rt.publish_sent(servo_pending_seq, platform::monotonic_ns());
+      servo_pending_seq = 0;
+    }
   }
 
   void run() {
@@ -641,7 +670,9 @@ struct DobotTcpLink::Impl {
       if (!dash_tx.flush(dash_fd) || (motion_fd >= 0 && !motion_tx.flush(motion_fd))) {
         std::snprintf(io_text, sizeof(io_text), "send: %s", std::strerror(errno));
         disconnect(LinkFault::kLinkLost, io_text);
+        continue;
       }
+      stamp_servo();
       // No feedback age here: the core's feedback watchdog is the only one (feedback_timeout_s).
     }
   }
@@ -964,7 +995,7 @@ DeviceStatus DobotTcpLink::read(std::int64_t /*now_ns*/, RobotFeedback& out) noe
   return m.rt.feedback_status(out, accepts, alarm);
 }
 
-DeviceStatus DobotTcpLink::write(const ServoCommand& cmd, std::int64_t& sent_time_ns) noexcept {
+DeviceStatus DobotTcpLink::write(const ServoCommand& cmd) noexcept {
   Impl& m = *impl_;
   const DeviceStatus status = m.rt.command_status();
   if (status != DeviceStatus::kOk) {
@@ -976,8 +1007,7 @@ DeviceStatus DobotTcpLink::write(const ServoCommand& cmd, std::int64_t& sent_tim
       return DeviceStatus::kFault;
     }
   }
-  m.commands.publish(cmd);
-  sent_time_ns = cmd.tick_time_ns;
+  m.commands.publish(cmd);  // sent (and stamped) by the I/O thread: read() reports it
   return DeviceStatus::kOk;
 }
 

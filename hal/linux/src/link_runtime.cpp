@@ -172,8 +172,8 @@ DeviceStatus LinkRuntime::status_for(LinkFault f) const noexcept {
   return link_down(f) || !transport_up() ? DeviceStatus::kDisconnected : DeviceStatus::kFault;
 }
 
-DeviceStatus LinkRuntime::feedback_status(RobotFeedback& out, bool ready,
-                                          bool alarm) const noexcept {
+DeviceStatus LinkRuntime::feedback_status(RobotFeedback& out, bool ready, bool alarm) noexcept {
+  report_sent(out);
   const LinkFault f = fault();
   out.link_fault = f;
   if (f != LinkFault::kNone) {
@@ -194,6 +194,20 @@ DeviceStatus LinkRuntime::command_status() const noexcept {
     return status_for(f);
   }
   return armed() ? DeviceStatus::kOk : DeviceStatus::kNotReady;
+}
+
+void LinkRuntime::publish_sent(std::uint64_t sequence, std::int64_t sent_ns) noexcept {
+  const std::uint64_t count = sent_count_.load(std::memory_order_relaxed) + 1;
+  sent_count_.store(count, std::memory_order_relaxed);
+  sent_.publish(SentStamp{sequence, sent_ns, count});
+}
+
+void LinkRuntime::report_sent(RobotFeedback& out) noexcept {
+  SentStamp s;
+  (void)sent_.read(s);  // a publish that raced every attempt: the previous stamp
+  out.sent_sequence = s.sequence;
+  out.sent_time_ns = s.time_ns;
+  out.sent_count = s.count;
 }
 
 }  // namespace cr10::hal

@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <chrono>
@@ -94,8 +95,7 @@ std::vector<ServoCommand> stream(DobotTcpLink& link, const JointArray& q0, int t
     for (std::size_t j = 0; j < kJointCount; ++j) {
       c.q_rad[j] = q0[j] + static_cast<double>(j) * 0.01 * static_cast<double>(k) * 0.008;
     }
-    std::int64_t sent_ns = 0;
-    if (link.write(c, sent_ns) == DeviceStatus::kOk) {
+    if (link.write(c) == DeviceStatus::kOk) {
       sent.push_back(c);
     }
     next += period_ns;
@@ -129,8 +129,7 @@ TEST_CASE("activate clears errors, enables the robot and waits for RobotMode ENA
   REQUIRE(wait_for([&] { return link.read(mono_ns(), fb) != DeviceStatus::kNoData; }, 1.0));
   CHECK(link.read(mono_ns(), fb) == DeviceStatus::kNotReady);  // disabled before activate
   CHECK(fb.mode == RobotMode::kDisabled);
-  std::int64_t sent_ns = 0;
-  CHECK(link.write(ServoCommand{}, sent_ns) == DeviceStatus::kNotReady);
+  CHECK(link.write(ServoCommand{}) == DeviceStatus::kNotReady);
 
   REQUIRE(activate_ok(link));
   CHECK(sim.robot_mode() == 5);
@@ -418,15 +417,14 @@ TEST_CASE("an error reply to ServoJ latches a fault with its code and meaning", 
   c.q_rad[1] = 200.0 / kRadToDeg;  // beyond the ±180° ServoJ range
   c.tick_time_ns = mono_ns();
   c.sequence = 1;
-  std::int64_t sent_ns = 0;
-  REQUIRE(link.write(c, sent_ns) == DeviceStatus::kOk);
+  REQUIRE(link.write(c) == DeviceStatus::kOk);
   RobotFeedback fb;
   REQUIRE(wait_for([&] { return link.read(mono_ns(), fb) == DeviceStatus::kFault; }, 0.5));
   CHECK(link.fault() == LinkFault::kCommandRejected);
   CHECK(fb.link_fault == LinkFault::kCommandRejected);
   CHECK(link.last_error().find("-40002") != std::string::npos);
   CHECK(link.last_error().find("out of range") != std::string::npos);
-  CHECK(link.write(c, sent_ns) == DeviceStatus::kFault);
+  CHECK(link.write(c) == DeviceStatus::kFault);
   // An unknown command is answered -10000.
   std::string reply;
   REQUIRE(link.request("NoSuchCommand(1)", reply, error));
@@ -481,8 +479,7 @@ TEST_CASE("a refused or ignored enable is reported by activate", "[link]") {
   CHECK(!link.activate(error));
   CHECK(error.find("not enabled within") != std::string::npos);
   CHECK(static_cast<double>(mono_ns() - t0) * 1e-9 < 0.5);
-  std::int64_t sent_ns = 0;
-  CHECK(link.write(ServoCommand{}, sent_ns) == DeviceStatus::kNotReady);
+  CHECK(link.write(ServoCommand{}) == DeviceStatus::kNotReady);
 }
 
 TEST_CASE("Control Mode Is Not Tcp is reported clearly by activate", "[link]") {
@@ -518,8 +515,7 @@ TEST_CASE("a drop mid-stream faults read, the link reconnects and activate re-ar
   CHECK(fb.link_fault == LinkFault::kLinkLost);
   CHECK(link.fault() == LinkFault::kLinkLost);
   CHECK(link.last_error().find("closed by the controller") != std::string::npos);
-  std::int64_t sent_ns = 0;
-  CHECK(link.write(ServoCommand{}, sent_ns) == DeviceStatus::kDisconnected);
+  CHECK(link.write(ServoCommand{}) == DeviceStatus::kDisconnected);
   REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
   sleep_s(0.03);
   // Reconnected, but still latched until activate().
@@ -596,13 +592,51 @@ TEST_CASE("a command older than one send period is never sent", "[link]") {
   c.q_rad = sim.config().q0_rad;
   c.sequence = 1;
   c.tick_time_ns = mono_ns() - 50'000'000;  // a stalled tick's target, 50 ms old
-  std::int64_t sent_ns = 0;
-  REQUIRE(link.write(c, sent_ns) == DeviceStatus::kOk);
-  CHECK(sent_ns == c.tick_time_ns);
+  REQUIRE(link.write(c) == DeviceStatus::kOk);
   REQUIRE(wait_for([&] { return link.stats().servo_stale_dropped == 1; }, 0.2));
   sleep_s(0.02);
   CHECK(link.stats().servo_sent == 0);
   CHECK(sim.servo_log().empty());
+  RobotFeedback fb;
+  (void)link.read(mono_ns(), fb);
+  CHECK(fb.sent_sequence == 0);  // never reported as sent
+  CHECK(fb.sent_time_ns == -1);
+  CHECK(fb.sent_count == 0);
+}
+
+TEST_CASE("read reports the newest ServoJ sent, stamped after send() took it", "[link]") {
+  const auto dialect = GENERATE(dobot::Dialect::kV3, dobot::Dialect::kV4);
+  INFO(dobot::to_string(dialect));
+  DobotControllerSim sim(sim_config(dialect));
+  std::string error;
+  REQUIRE(sim.start(error));
+  DobotTcpLink link(link_config(sim, dialect));
+  REQUIRE(link.init(error));
+  REQUIRE(activate_ok(link));
+  std::uint64_t seq = 0;
+  const std::vector<ServoCommand> written = stream(link, sim.config().q0_rad, 60, seq);
+  REQUIRE(wait_for([&] { return link.stats().servo_sent > 0; }, 0.5));
+  sleep_s(0.05);
+  RobotFeedback fb;
+  (void)link.read(mono_ns(), fb);
+  const std::int64_t t_read = mono_ns();
+  CHECK(fb.sent_count == link.stats().servo_sent);
+  REQUIRE(fb.sent_sequence != 0);
+  const auto it = std::find_if(written.begin(), written.end(), [&](const ServoCommand& c) {
+    return c.sequence == fb.sent_sequence;
+  });
+  REQUIRE(it != written.end());
+  CHECK(fb.sent_time_ns >= it->tick_time_ns);  // after write() handed it on
+  CHECK(fb.sent_time_ns <= t_read);
+  // V3 sends every 3rd tick: the others were superseded, never sent.
+  if (dialect == dobot::Dialect::kV3) {
+    CHECK(fb.sent_count < written.size());
+  }
+  const std::vector<SimServoRecord> log = sim.servo_log();
+  REQUIRE(log.size() == fb.sent_count);
+  for (std::size_t j = 0; j < kJointCount; ++j) {
+    CHECK(log.back().q_deg[j] == Approx(it->q_rad[j] * 180.0 / std::numbers::pi).margin(1e-3));
+  }
 }
 
 TEST_CASE("the simulator refuses a second dashboard client", "[link][sim]") {
@@ -642,8 +676,7 @@ TEST_CASE("read and write do not allocate", "[link]") {
     for (int k = 0; k < 2000; ++k) {
       c.tick_time_ns = mono_ns();
       c.sequence = static_cast<std::uint64_t>(k + 1);
-      std::int64_t sent_ns = 0;
-      (void)link.write(c, sent_ns);
+      (void)link.write(c);
       (void)link.read(mono_ns(), fb);
     }
     allocations = scope.allocations();
@@ -761,8 +794,7 @@ TEST_CASE("a garbage ServoJ reply latches a garbage-reply fault with its text, t
   CHECK(link.stats().garbage_replies == 1);
   RobotFeedback fb;
   CHECK(link.read(mono_ns(), fb) != DeviceStatus::kOk);
-  std::int64_t sent_ns = 0;
-  CHECK(link.write(ServoCommand{}, sent_ns) != DeviceStatus::kOk);
+  CHECK(link.write(ServoCommand{}) != DeviceStatus::kOk);
   // The link reconnects; activate() re-arms and streaming works again.
   REQUIRE(wait_for([&] { return link.connected(); }, 1.0));
   REQUIRE(activate_ok(link));

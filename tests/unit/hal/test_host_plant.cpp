@@ -271,8 +271,7 @@ TEST_CASE("sim link: lockstep read advances the plant, write sets its target", "
   CHECK(fb.mode == RobotMode::kDisabled);
   CHECK((fb.fault_flags & cr10::hal::kFeedbackFaultNotEnabled) != 0);
   CHECK(link.plant().time_s() == 0.0);  // the first read only sets the time
-  std::int64_t sent = 0;
-  CHECK(link.write(command(home(), t0, 1), sent) == DeviceStatus::kNotReady);
+  CHECK(link.write(command(home(), t0, 1)) == DeviceStatus::kNotReady);
 
   REQUIRE(link.activate(err));
   JointArray target = home();
@@ -285,10 +284,12 @@ TEST_CASE("sim link: lockstep read advances the plant, write sets its target", "
     CHECK(fb.receive_time_ns == now);
     CHECK(fb.mode == RobotMode::kRunning);
     CHECK(fb.fault_flags == 0U);
+    // The previous command was applied at the previous tick's (simulated) time.
+    CHECK(fb.sent_sequence == static_cast<std::uint64_t>(k - 1));
+    CHECK(fb.sent_time_ns == (k == 1 ? -1 : now - kTickNs));
+    CHECK(fb.sent_count == static_cast<std::uint64_t>(k - 1));
     last_seq = fb.sequence;
-    REQUIRE(link.write(command(target, now, static_cast<std::uint64_t>(k)), sent) ==
-            DeviceStatus::kOk);
-    CHECK(sent == now);
+    REQUIRE(link.write(command(target, now, static_cast<std::uint64_t>(k))) == DeviceStatus::kOk);
   }
   CHECK(link.plant().time_s() == Approx(100 * kTick));
   CHECK(fb.q_rad[0] == Approx(target[0]).margin(1e-4));
@@ -305,14 +306,13 @@ TEST_CASE("sim link: non-finite and out-of-range commands are rejected", "[sim_l
   std::string err;
   REQUIRE(link.activate(err));
   RobotFeedback fb;
-  std::int64_t sent = 0;
   (void)link.read(0, fb);
   JointArray bad = home();
   bad[3] = std::numeric_limits<double>::quiet_NaN();
-  CHECK(link.write(command(bad, 0, 1), sent) == DeviceStatus::kFault);
+  CHECK(link.write(command(bad, 0, 1)) == DeviceStatus::kFault);
   bad = home();
   bad[2] = model.limits.q_max_rad(2) + 0.01;
-  CHECK(link.write(command(bad, 0, 2), sent) == DeviceStatus::kFault);
+  CHECK(link.write(command(bad, 0, 2)) == DeviceStatus::kFault);
   CHECK(link.commands_rejected() == 2U);
   CHECK(link.fault() == cr10::hal::LinkFault::kCommandRejected);
   CHECK(link.read(kTickNs, fb) == DeviceStatus::kFault);
@@ -321,7 +321,7 @@ TEST_CASE("sim link: non-finite and out-of-range commands are rejected", "[sim_l
   for (std::size_t i = 0; i < kJointCount; ++i) {
     CHECK(link.plant().target_rad()[i] == home()[i]);  // the bad targets never reached it
   }
-  CHECK(link.write(command(home(), kTickNs, 3), sent) == DeviceStatus::kOk);
+  CHECK(link.write(command(home(), kTickNs, 3)) == DeviceStatus::kOk);
   CHECK(link.read(2 * kTickNs, fb) == DeviceStatus::kOk);
   CHECK(fb.fault_flags == 0U);
   CHECK(fb.link_fault == cr10::hal::LinkFault::kNone);
@@ -332,7 +332,6 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
   const auto model = cr10::control::default_cr10_model();
   std::string err;
   RobotFeedback fb;
-  std::int64_t sent = 0;
   JointArray moving = home();
   moving[1] += 0.5;
 
@@ -342,12 +341,12 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
     link.inject_disconnect_at(10 * kTickNs);
     for (int k = 0; k < 10; ++k) {
       CHECK(link.read(k * kTickNs, fb) == DeviceStatus::kOk);
-      CHECK(link.write(command(moving, k * kTickNs, 1), sent) == DeviceStatus::kOk);
+      CHECK(link.write(command(moving, k * kTickNs, 1)) == DeviceStatus::kOk);
     }
     const std::uint64_t seq = fb.sequence;
     CHECK(link.read(10 * kTickNs, fb) == DeviceStatus::kDisconnected);
     CHECK(fb.sequence == seq);  // not updated
-    CHECK(link.write(command(moving, 10 * kTickNs, 2), sent) == DeviceStatus::kDisconnected);
+    CHECK(link.write(command(moving, 10 * kTickNs, 2)) == DeviceStatus::kDisconnected);
     CHECK_FALSE(link.activate(err));
     CHECK_FALSE(err.empty());
   }
@@ -357,7 +356,7 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
     link.inject_stale_feedback_from(5 * kTickNs);
     for (int k = 0; k < 5; ++k) {
       REQUIRE(link.read(k * kTickNs, fb) == DeviceStatus::kOk);
-      REQUIRE(link.write(command(moving, k * kTickNs, 1), sent) == DeviceStatus::kOk);
+      REQUIRE(link.write(command(moving, k * kTickNs, 1)) == DeviceStatus::kOk);
     }
     const RobotFeedback frozen = fb;
     for (int k = 5; k < 20; ++k) {
@@ -373,12 +372,12 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
     link.inject_alarm_at(30 * kTickNs);
     for (int k = 0; k < 30; ++k) {
       REQUIRE(link.read(k * kTickNs, fb) == DeviceStatus::kOk);
-      REQUIRE(link.write(command(moving, k * kTickNs, 1), sent) == DeviceStatus::kOk);
+      REQUIRE(link.write(command(moving, k * kTickNs, 1)) == DeviceStatus::kOk);
     }
     CHECK(std::abs(link.plant().qd_radps()[1]) > 0.1);
     for (int k = 30; k < 200; ++k) {
       CHECK(link.read(k * kTickNs, fb) == DeviceStatus::kFault);
-      CHECK(link.write(command(moving, k * kTickNs, 2), sent) == DeviceStatus::kFault);
+      CHECK(link.write(command(moving, k * kTickNs, 2)) == DeviceStatus::kFault);
     }
     CHECK(fb.mode == RobotMode::kError);
     CHECK((fb.fault_flags & cr10::hal::kFeedbackFaultAlarm) != 0);
@@ -399,15 +398,13 @@ TEST_CASE("plant and sim link allocate nothing per tick", "[plant][sim_link][all
   std::string err;
   REQUIRE(link.activate(err));
   RobotFeedback fb;
-  std::int64_t sent = 0;
   int ok = 0;
   cr10::test::AllocationScope scope;
   for (int k = 0; k < 2000; ++k) {
     JointArray t = home();
     t[0] += 0.2 * std::sin(0.005 * k);
     ok += link.read(k * kTickNs, fb) == DeviceStatus::kOk ? 1 : 0;
-    ok += link.write(command(t, k * kTickNs, static_cast<std::uint64_t>(k)), sent) ==
-                  DeviceStatus::kOk
+    ok += link.write(command(t, k * kTickNs, static_cast<std::uint64_t>(k))) == DeviceStatus::kOk
               ? 1
               : 0;
   }

@@ -47,7 +47,14 @@ struct RunSummary {
   std::uint64_t missed_periods = 0;
   std::uint64_t record_drops = 0;
   std::uint64_t faults_entered = 0;
-  std::uint64_t commands_sent = 0;
+  std::uint64_t commands_sent = 0;     //!< written and accepted by the link
+  std::uint64_t commands_out = 0;      //!< reported sent by the link
+  std::uint64_t commands_dropped = 0;  //!< written, never sent (superseded, refused, stale)
+  //! The tick clock at the log's time 0 (the first tick) [ns]: CLOCK_MONOTONIC in real time, so
+  //! the log's times can be paired with other processes' (cr10-sim --servoj-log); the manual
+  //! clock in lockstep.
+  std::int64_t t0_ns = 0;
+  bool realtime = false;  //!< the run ticked in real time (print_summary shows t0_ns then)
   firmware::CoreState final_state = firmware::CoreState::kIdle;
   std::uint32_t faults = 0;             //!< FaultBit mask at the end
   std::uint32_t fault_causes_seen = 0;  //!< union of every fault bit during the run
@@ -63,7 +70,8 @@ struct RunSummary {
   std::uint64_t path_samples_total = 0;
   std::uint64_t path_samples_used = 0;
   bool beta_ok = false;
-  double latency_median_ns = 0.0;  //!< joystick sample receipt -> command sent
+  //! Joystick sample receipt -> the command made from it sent by the link (its send stamp).
+  double latency_median_ns = 0.0;
   double latency_max_ns = 0.0;
   double limit_active_fraction = 0.0;  //!< ticks with any limit flag, of ACTIVE ticks
   std::string stop_reason;             //!< what requested the stop that ended the run ("" if none)

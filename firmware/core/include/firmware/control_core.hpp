@@ -28,6 +28,12 @@ namespace cr10::firmware {
 inline constexpr std::size_t kRecordRingCapacity = 4096;
 using RecordRing = platform::SpscRing<TickRecord, kRecordRingCapacity>;
 
+//! Commands the core remembers for the send report [commands]: the input receive time of each
+//! of the last 64 commands written, by sequence. A link reports a command sent before the next
+//! one or two are written (it never sends a stale one), so 64 (0.5 s at 8 ms) is ample; a
+//! command reported sent later than that logs latency -1.
+inline constexpr std::size_t kCommandMemory = 64;
+
 //! Largest measured joint speed at which the arm counts as still, for re-arming [rad/s]. Above
 //! it (the arm is being moved by hand, or still coasting) a re-arm is refused. The simulated and
 //! the CR10's speed sensors are well below it at rest (sim noise 1e-4 rad/s).
@@ -100,7 +106,13 @@ struct CoreStats {
   std::uint64_t missed_periods = 0;                         //!< periods skipped (overruns)
   std::uint64_t record_drops = 0;                           //!< records lost to a full ring
   std::uint64_t commands_sent = 0;                          //!< link writes accepted
-  std::uint64_t faults_entered = 0;                         //!< transitions into FAULT
+  //! Commands the link reported sent (RobotFeedback::sent_count, of this core's commands).
+  std::uint64_t commands_out = 0;
+  //! Commands written (accepted or not) that never went out: superseded in the link before its
+  //! sender took them, refused by write(), or dropped as stale. Counted when a newer command is
+  //! reported sent, so the last few of a run are in neither count.
+  std::uint64_t commands_dropped = 0;
+  std::uint64_t faults_entered = 0;  //!< transitions into FAULT
 };
 
 class ControlCore {
@@ -202,6 +214,15 @@ class ControlCore {
   std::int64_t t0_ns_ = 0;
   std::int64_t last_tick_ns_ = 0;
   std::uint64_t command_sequence_ = 0;
+  //! The last kCommandMemory commands written: sequence and input receive time (-1: the tick
+  //! had no valid joystick sample), at index sequence % kCommandMemory.
+  struct CommandMemo {
+    std::uint64_t sequence = 0;
+    std::int64_t input_time_ns = -1;
+  };
+  std::array<CommandMemo, kCommandMemory> commands_{};
+  std::uint64_t sent_sequence_seen_ = 0;  //!< newest of this core's commands reported sent
+  std::uint64_t sent_count_seen_ = 0;     //!< the link's sent_count at the previous read
   hal::JoystickState joy_{};
   hal::RobotFeedback feedback_{};
   TickRecord record_{};

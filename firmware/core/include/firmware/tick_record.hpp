@@ -86,11 +86,17 @@ struct TickRecord {
   hal::JointArray q_rad{};         //!< measured joints
   hal::JointArray tau_nm{};        //!< measured joint torques
   std::int64_t input_time_ns = 0;  //!< receive time of the joystick sample (relative)
-  std::int64_t sent_time_ns = 0;   //!< time the command left the link (relative)
-  std::int64_t latency_ns = 0;     //!< sent_time - input receive time; -1 if nothing sent
-  std::int64_t compute_ns = 0;     //!< tick compute time, measured by the stage clock
-  std::uint32_t missed = 0;        //!< periods skipped before this tick (overrun)
-  std::uint32_t events = 0;        //!< EventBit mask of this tick
+  std::uint64_t cmd_sequence = 0;  //!< sequence of the command this tick wrote; 0: none
+  //! The newest command the link reported sent since the previous tick's read (sent after
+  //! that tick's write returned): its sequence (0: none), its send time (relative; -1: none),
+  //! and its send time - the receive time of the joystick sample it came from (-1: none sent,
+  //! no valid sample, or older than kCommandMemory commands).
+  std::uint64_t sent_sequence = 0;
+  std::int64_t sent_time_ns = -1;
+  std::int64_t latency_ns = -1;
+  std::int64_t compute_ns = 0;  //!< tick compute time, measured by the stage clock
+  std::uint32_t missed = 0;     //!< periods skipped before this tick (overrun)
+  std::uint32_t events = 0;     //!< EventBit mask of this tick
   // Mode `path` (control::PathShaper; all 0 in the other modes and outside ACTIVE).
   double lag_m = 0.0;    //!< reference behind the operator along the path [m]
   double lag_s = 0.0;    //!< ... in operator-motion time [s]

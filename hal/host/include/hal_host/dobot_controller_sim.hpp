@@ -80,7 +80,7 @@ struct SimServoRecord {
   double lookahead = 50.0;           //!< lookahead_time / aheadtime (default 50)
   double gain = 500.0;               //!< gain (default 500)
   bool t_given = false;              //!< `t` was in the request
-  std::int64_t receive_time_ns = 0;  //!< CLOCK_MONOTONIC [ns]
+  std::int64_t receive_time_ns = 0;  //!< CLOCK_MONOTONIC [ns] right after recv() returned it
   std::string text;                  //!< the request as received
 };
 
@@ -138,8 +138,9 @@ class DobotControllerSim {
 
   // Observation.
   [[nodiscard]] int robot_mode() const;  //!< raw RobotMode value of the dialect
-  [[nodiscard]] std::vector<SimServoRecord> servo_log() const;  //!< accepted ServoJ, oldest first
-  [[nodiscard]] std::vector<std::string> request_log() const;   //!< every request received
+  //! Accepted ServoJ, oldest first (the first 100000).
+  [[nodiscard]] std::vector<SimServoRecord> servo_log() const;
+  [[nodiscard]] std::vector<std::string> request_log() const;  //!< every request received
   [[nodiscard]] SimStats stats() const;
   [[nodiscard]] JointArray q_rad() const;  //!< measured joint positions (as in the frames) [rad]
   [[nodiscard]] const DobotSimConfig& config() const noexcept;

@@ -35,14 +35,16 @@ class SimRobotLink final : public RobotLink {
   //! flag kFeedbackFaultAlarm, link_fault kRobotAlarm); kFault with link_fault
   //! kCommandRejected after a rejected command, until the next accepted one. From an injected
   //! stale time on, returns kOk with the last feedback unchanged (same sequence and receive
-  //! time): its age is the core's to judge.
+  //! time): its age is the core's to judge. out.sent_* report the newest accepted command and
+  //! the simulated time write() applied it (the plant has no transport: that time is max(the
+  //! last read's now_ns, cmd.tick_time_ns), simulated time, not a measured send).
   [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
-  //! Sets the plant target; sent_time_ns = cmd.tick_time_ns. kOk; kNotReady when not enabled;
+  //! Sets the plant target at once (the next read() reports it as sent). kOk; kNotReady when
+  //! not enabled;
   //! kDisconnected / kFault as read(). A command with a non-finite joint, or one outside the
   //! model's position limits, is rejected: kFault, the target is kept, and fault() is
   //! kCommandRejected until the next accepted command.
-  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
-                                   std::int64_t& sent_time_ns) noexcept override;
+  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd) noexcept override;
   //! Stops streaming; the plant is told to hold where it is.
   void deactivate() noexcept override;
   //! Stops streaming as deactivate(); there is no thread to join. Idempotent.
@@ -76,6 +78,7 @@ class SimRobotLink final : public RobotLink {
   static constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
   void advance(std::int64_t now_ns) noexcept;
+  void report_sent(RobotFeedback& out) const noexcept;
 
   Cr10Plant plant_;
   control::JointLimits limits_;
@@ -88,6 +91,8 @@ class SimRobotLink final : public RobotLink {
   std::uint64_t sequence_ = 0;
   std::uint64_t accepted_ = 0;
   std::uint64_t rejected_ = 0;
+  std::uint64_t sent_sequence_ = 0;  // the newest accepted command
+  std::int64_t sent_time_ns_ = -1;   // when it was applied (simulated time)
   std::int64_t disconnect_ns_ = kNever;
   std::int64_t stale_ns_ = kNever;
   std::int64_t alarm_ns_ = kNever;

@@ -84,19 +84,21 @@ class CanopenLink final : public RobotLink {
 
   //! Latest complete feedback (SI units: q from 0x6064 counts, qd from 0x606C if mapped else
   //! from successive positions, tau from 0x6077 per mille of rated torque), mode kEnable while
-  //! streaming. kNoData before the first feedback; kNotReady when not activated; kDisconnected
-  //! after a heartbeat/TPDO timeout, bus off or transport failure (kLinkLost); kFault after a
-  //! drive fault, EMCY, NMT change or bad command. Tick thread, wait-free, no allocation.
-  //! Lockstep: receives and monitors at `now_ns` first.
+  //! streaming, and the newest command sent (see write()). kNoData before the first feedback;
+  //! kNotReady when not activated; kDisconnected after a heartbeat/TPDO timeout, bus off or
+  //! transport failure (kLinkLost); kFault after a drive fault, EMCY, NMT change or bad command.
+  //! Tick thread, wait-free, no allocation. Lockstep: receives and monitors at `now_ns` first.
   [[nodiscard]] DeviceStatus read(std::int64_t now_ns, RobotFeedback& out) noexcept override;
 
   //! Hands the command to the SYNC cycle (threaded: wait-free slot; the I/O thread sends the
   //! newest one at each SYNC, and re-sends the previous target when no newer command arrived).
   //! Lockstep: every N-th call sends the RPDOs and the SYNC at cmd.tick_time_ns.
-  //! sent_time_ns = cmd.tick_time_ns. kNotReady before activate(); after a fault kFault /
-  //! kDisconnected (the command is still forwarded to the drives that follow it).
-  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
-                                   std::int64_t& sent_time_ns) noexcept override;
+  //! A command is sent when a SYNC cycle first queues its target in every node's RPDO; read()
+  //! reports it with that time (threaded: platform::monotonic_ns() after the RPDOs were queued;
+  //! lockstep: cmd.tick_time_ns). A command replaced before the next cycle is never sent.
+  //! kNotReady before activate(); after a fault kFault / kDisconnected (the command is still
+  //! forwarded to the drives that follow it).
+  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd) noexcept override;
 
   //! Stops streaming: Disable Operation (0x07) to every node on the next cycle. Idempotent.
   void deactivate() noexcept override;

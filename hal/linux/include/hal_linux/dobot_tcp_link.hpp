@@ -68,7 +68,8 @@ class DobotTcpLink final : public RobotLink {
   [[nodiscard]] bool activation_blocks() const noexcept override { return true; }
 
   //! Latest feedback (SI units; q from QActual, qd from QDActual, tau from MActual) with its
-  //! receive time (CLOCK_MONOTONIC [ns]; its age is the core's to judge). Tick thread.
+  //! receive time (CLOCK_MONOTONIC [ns]; its age is the core's to judge), and the newest ServoJ
+  //! sent with its send time (see write()). Tick thread.
   //! kNoData before the first frame, kNotReady when the robot is not enabled, kDisconnected /
   //! kFault after a latched fault (a robot alarm or a mode that leaves ENABLE/RUNNING while armed
   //! latches kRobotAlarm / kNotEnabled here). Wait-free, no allocation.
@@ -76,10 +77,12 @@ class DobotTcpLink final : public RobotLink {
 
   //! Publishes the tick's command to the I/O thread (wait-free slot). cmd.tick_time_ns must be
   //! CLOCK_MONOTONIC [ns]: the I/O thread sends it only if newer than the last one sent, at
-  //! least (N - 1/2) ticks after it, and not older than one send period. sent_time_ns =
-  //! cmd.tick_time_ns (queued). kNotReady before activate(), kFault/kDisconnected after a fault.
-  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd,
-                                   std::int64_t& sent_time_ns) noexcept override;
+  //! least (N - 1/2) ticks after it, and not older than one send period; a command replaced in
+  //! the slot before the I/O thread took it is never sent. The I/O thread stamps
+  //! platform::monotonic_ns() once send() accepted the ServoJ's last byte; read() reports it
+  //! (RobotFeedback::sent_sequence, sent_time_ns). kNotReady before activate(),
+  //! kFault/kDisconnected after a fault.
+  [[nodiscard]] DeviceStatus write(const ServoCommand& cmd) noexcept override;
 
   //! Stops streaming and sends DisableRobot() (best effort). Idempotent. Main thread.
   void deactivate() noexcept override;

@@ -5,8 +5,10 @@
 // It owns: the fault latch (cause and text latched together, first cause wins until a
 // successful activation clears it), the diagnostics text, the armed and transport-up flags, the
 // init-twice check, the I/O thread's start/stop/join, and the status mapping from the latched
-// fault and the feedback to DeviceStatus. Mailbox<T> is the newest-value slot for the feedback
-// snapshot (read wait-free by read()) and for the command (written wait-free by write()).
+// fault and the feedback to DeviceStatus, and the send stamp: the newest (sequence, send time)
+// the sender put out, which read() reports in RobotFeedback. Mailbox<T> is the newest-value slot
+// for the feedback snapshot (read wait-free by read()), for the command (written wait-free by
+// write()) and for the send stamp.
 // An internal header of hal_linux (it includes platform/): the backends' public headers do not
 // include it.
 #include <atomic>
@@ -144,14 +146,36 @@ class LinkRuntime {
   //! The status a latched cause gives: kOk without one; kDisconnected for a transport fact
   //! (link_down()) or while the transport is down; else kFault.
   [[nodiscard]] DeviceStatus fault_status() const noexcept { return status_for(fault()); }
-  //! read()'s status for the feedback in `out` (sets out.link_fault): a latched cause first,
+  //! read()'s status for the feedback in `out` (sets out.link_fault, and out.sent_* from the
+  //! newest send stamp: report_sent()): a latched cause first,
   //! then kNoData before the first frame (out.sequence == 0), then, when the robot does not
   //! accept commands (!ready), kFault if it reports an alarm else kNotReady; else kOk. Never
   //! judges the feedback's age.
-  DeviceStatus feedback_status(RobotFeedback& out, bool ready, bool alarm) const noexcept;
+  DeviceStatus feedback_status(RobotFeedback& out, bool ready, bool alarm) noexcept;
   //! write()'s status before handing a command on: a latched cause, then kNotReady when not
   //! armed, else kOk.
   [[nodiscard]] DeviceStatus command_status() const noexcept;
+
+  // ---- Send stamps: which command went out, and when (sender -> read()). ----
+
+  //! The newest command that went out: its ServoCommand::sequence, its send time [ns,
+  //! CLOCK_MONOTONIC or the lockstep clock] and the commands sent until then.
+  struct SentStamp {
+    std::uint64_t sequence = 0;  //!< 0: none yet
+    std::int64_t time_ns = -1;   //!< -1: none yet
+    std::uint64_t count = 0;
+  };
+  //! Records that command `sequence` went out at `sent_ns` [ns]: call it right after the
+  //! transport took it. The sender only (one thread: the I/O thread, or the tick in a lockstep
+  //! mode). Wait-free, no allocation.
+  void publish_sent(std::uint64_t sequence, std::int64_t sent_ns) noexcept;
+  //! Copies the newest send stamp into out.sent_sequence / sent_time_ns / sent_count. read()'s
+  //! thread only (done by feedback_status()). Wait-free, no allocation.
+  void report_sent(RobotFeedback& out) noexcept;
+  //! Commands sent so far (publish_sent() calls). Any thread.
+  [[nodiscard]] std::uint64_t sent_count() const noexcept {
+    return sent_count_.load(std::memory_order_relaxed);
+  }
 
  private:
   // The latch word: cause (bits 0-7), has-text flag (bit 8), detail (bits 32-63). 0: no cause.
@@ -168,6 +192,8 @@ class LinkRuntime {
   std::atomic<bool> started_{false};
   std::atomic<bool> running_{false};
   std::thread io_;
+  Mailbox<SentStamp> sent_;                   // sender -> read()
+  std::atomic<std::uint64_t> sent_count_{0};  // written by the sender only
 
   // Guards text_ and diag_ (and orders every text-carrying latch). Never taken on the tick.
   mutable std::mutex mu_;
