@@ -94,6 +94,7 @@ cr10_fuzz(fuzz_yaml_config
           ${CR10_SOURCE_DIR}/firmware/config/src/gamepad_config.cpp
           ${CR10_SOURCE_DIR}/firmware/config/src/can_config.cpp
           ${CR10_SOURCE_DIR}/firmware/config/src/dobot_config.cpp
+          ${CR10_SOURCE_DIR}/firmware/config/src/parameters.cpp
           ${CR10_SOURCE_DIR}/hal/codec/src/dobot_config.cpp
   INCLUDES ${CR10_SOURCE_DIR}/firmware/config/include
   LIBS yaml-cpp control firmware_core hal_codec)
