@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 #include <vector>
+#include "child_process.hpp"
 #include "test_files.hpp"
 
 extern char** environ;
@@ -29,50 +30,15 @@ std::string read_file(const std::string& path) {
   return cr10::test::slurp(path);
 }
 
-//! A child process with stdout and stderr in files.
-struct Child {
-  pid_t pid = -1;
-  std::string out_path, err_path;
-  Clock::time_point started;
-};
+using cr10::test::Child;
+using cr10::test::wait_listening;
 
 Child spawn(const std::vector<std::string>& args, const std::string& tag) {
-  Child c;
-  c.out_path = tag + ".out";
-  c.err_path = tag + ".err";
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, c.out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, c.err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  std::vector<char*> argv;
-  for (const std::string& a : args) {
-    argv.push_back(const_cast<char*>(a.c_str()));
-  }
-  argv.push_back(nullptr);
-  c.started = Clock::now();
-  const int rc = posix_spawn(&c.pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  REQUIRE(rc == 0);
-  return c;
+  return cr10::test::spawn_child(args, tag + ".out", tag + ".err");
 }
 
-//! Waits up to timeout_s for the child; returns its wait status, or -1 (then it is killed).
 int wait_for(Child& c, double timeout_s) {
-  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  int status = 0;
-  while (Clock::now() < deadline) {
-    const pid_t r = waitpid(c.pid, &status, WNOHANG);
-    if (r == c.pid) {
-      c.pid = -1;
-      return status;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  kill(c.pid, SIGKILL);
-  waitpid(c.pid, &status, 0);
-  c.pid = -1;
-  return -1;
+  return cr10::test::wait_child(c, timeout_s);
 }
 
 double seconds_since(Clock::time_point t) {
@@ -179,19 +145,6 @@ std::vector<std::string> sim_args(int base_port, const std::vector<std::string>&
 }
 
 //! Waits until something listens on 127.0.0.1:port (the simulator is up).
-bool wait_listening(int port, double timeout_s) {
-  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  while (Clock::now() < deadline) {
-    if (std::system(
-            ("bash -c 'exec 3<>/dev/tcp/127.0.0.1/" + std::to_string(port) + "' 2>/dev/null")
-                .c_str()) == 0) {
-      return true;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return false;
-}
-
 void stop_request_case(const std::vector<std::string>& link_args, int signum, int second_signal,
                        const std::string& tag) {
   const std::string log_path = tag + ".csv";

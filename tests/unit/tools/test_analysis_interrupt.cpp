@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 #include <vector>
+#include "child_process.hpp"
 #include "test_files.hpp"
 
 extern char** environ;
@@ -40,47 +41,15 @@ std::string slurp(const fs::path& p) {
   return cr10::test::slurp(p);
 }
 
-struct Child {
-  pid_t pid = -1;
-  fs::path err_path;
-};
+using cr10::test::Child;
 
 Child spawn(const std::vector<std::string>& args, const std::string& tag) {
-  Child c;
-  c.err_path = temp_dir() / (tag + ".err");
-  const std::string out_path = (temp_dir() / (tag + ".out")).string();
-  const std::string err_path = c.err_path.string();
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<char*> argv;
-  for (const std::string& a : args) {
-    argv.push_back(const_cast<char*>(a.c_str()));
-  }
-  argv.push_back(nullptr);
-  const int rc = posix_spawn(&c.pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  REQUIRE(rc == 0);
-  return c;
+  return cr10::test::spawn_child(args, (temp_dir() / (tag + ".out")).string(),
+                                 (temp_dir() / (tag + ".err")).string());
 }
 
-// Waits up to timeout_s for the child: its wait status, or -1 after killing it (a hang).
 int wait_for(Child& c, double timeout_s) {
-  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  int status = 0;
-  while (Clock::now() < deadline) {
-    if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-      c.pid = -1;
-      return status;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  kill(c.pid, SIGKILL);
-  waitpid(c.pid, &status, 0);
-  c.pid = -1;
-  return -1;
+  return cr10::test::wait_child(c, timeout_s);
 }
 
 // A run log of `rows` ticks with the columns cr10-analyze reads: laps of a figure-eight, the
