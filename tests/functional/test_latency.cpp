@@ -21,6 +21,7 @@
 #include "firmware/control_core.hpp"
 #include "firmware/csv_logger.hpp"
 #include "hal_host/sim_robot_link.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -76,16 +77,6 @@ cr10::hal::JointArray to_array(const cr10::control::Vec6& v) {
 }
 
 // Splits one CSV line into its fields.
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string f;
-  while (std::getline(ss, f, ',')) {
-    out.push_back(f);
-  }
-  return out;
-}
-
 std::size_t column(const std::vector<std::string>& header, const std::string& name) {
   for (std::size_t i = 0; i < header.size(); ++i) {
     if (header[i] == name) {
@@ -187,8 +178,9 @@ TEST_CASE("the CSV columns input_t_s, sent_t_s and latency_ns carry the record's
   r.sent_time_ns = 1'234'000'007;
   r.latency_ns = 4'500'007;
   r.compute_ns = 812;
-  const std::vector<std::string> header = split(cr10::firmware::csv_header());
-  const std::vector<std::string> row = split(cr10::firmware::format_csv_row(r, config.model));
+  const std::vector<std::string> header = cr10::test::split_csv(cr10::firmware::csv_header());
+  const std::vector<std::string> row =
+      cr10::test::split_csv(cr10::firmware::format_csv_row(r, config.model));
   REQUIRE(row.size() == header.size());
   CHECK(std::stod(row[column(header, "input_t_s")]) == Approx(1.2295).margin(1e-9));
   CHECK(row[column(header, "cmd_seq")] == "155");
@@ -200,7 +192,8 @@ TEST_CASE("the CSV columns input_t_s, sent_t_s and latency_ns carry the record's
   r.sent_sequence = 0;  // nothing sent since the previous tick
   r.sent_time_ns = -1;
   r.latency_ns = -1;
-  const std::vector<std::string> none = split(cr10::firmware::format_csv_row(r, config.model));
+  const std::vector<std::string> none =
+      cr10::test::split_csv(cr10::firmware::format_csv_row(r, config.model));
   CHECK(none[column(header, "sent_seq")] == "0");
   CHECK(none[column(header, "sent_t_s")] == "-1");
   CHECK(none[column(header, "latency_ns")] == "-1");

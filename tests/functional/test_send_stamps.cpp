@@ -43,24 +43,6 @@ using cr10::test::Child;
 using cr10::test::slurp;
 using cr10::test::wait_listening;
 
-Child spawn(const std::vector<std::string>& args, const std::string& tag) {
-  return cr10::test::spawn_child(args, tag + ".out", tag + ".err");
-}
-
-int wait_for(Child& c, double timeout_s) {
-  return cr10::test::wait_child(c, timeout_s);
-}
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> f;
-  std::stringstream ss(line);
-  std::string x;
-  while (std::getline(ss, x, ',')) {
-    f.push_back(x);
-  }
-  return f;
-}
-
 //! What the pairing needs of one run-log row.
 struct Row {
   double t_s = 0.0;
@@ -79,7 +61,7 @@ std::vector<Row> read_log(const std::string& path) {
   if (!std::getline(in, line)) {
     return rows;
   }
-  const std::vector<std::string> h = split(line);
+  const std::vector<std::string> h = cr10::test::split_csv(line);
   const auto col = [&h](const std::string& name) {
     const auto it = std::find(h.begin(), h.end(), name);
     REQUIRE(it != h.end());
@@ -93,7 +75,7 @@ std::vector<Row> read_log(const std::string& path) {
   const std::size_t c_lat = col("latency_ns");
   const std::size_t c_q = col("q_cmd1_rad");
   while (std::getline(in, line)) {
-    const std::vector<std::string> f = split(line);
+    const std::vector<std::string> f = cr10::test::split_csv(line);
     if (f.size() != h.size()) {
       continue;
     }
@@ -123,7 +105,7 @@ std::vector<Arrival> read_servoj_log(const std::string& path) {
   std::vector<Arrival> out;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
-    const std::vector<std::string> f = split(line);
+    const std::vector<std::string> f = cr10::test::split_csv(line);
     REQUIRE(f.size() == 7U);
     Arrival a;
     a.arrival_ns = std::stoll(f[0]);
@@ -234,10 +216,10 @@ Run run_loopback(int base, const std::vector<std::string>& teleop_args,
   int port = base;
   for (int attempt = 0; attempt < 6 && !listening; ++attempt) {
     port = base + 9 * (attempt % 3);
-    sim = spawn({CR10_SIM_BIN, "--dashboard-port", std::to_string(port), "--motion-port",
-                 std::to_string(port + 1), "--feedback-port", std::to_string(port + 2),
-                 "--servoj-log", servoj_path},
-                tag + "_sim");
+    sim = cr10::test::spawn_child({CR10_SIM_BIN, "--dashboard-port", std::to_string(port),
+                                   "--motion-port", std::to_string(port + 1), "--feedback-port",
+                                   std::to_string(port + 2), "--servoj-log", servoj_path},
+                                  tag + "_sim");
     listening = wait_listening(port, 5.0);
     int st = 0;
     if (!listening || waitpid(sim.pid, &st, WNOHANG) == sim.pid) {
@@ -259,10 +241,10 @@ Run run_loopback(int base, const std::vector<std::string>& teleop_args,
   std::vector<std::string> args{CR10_TELEOP_BIN, "--config", cfg_path, "--link", "tcp:127.0.0.1",
                                 "--allow-no-rt", "--quiet",  "--log",  log_path};
   args.insert(args.end(), teleop_args.begin(), teleop_args.end());
-  Child teleop = spawn(args, tag);
-  const int status = wait_for(teleop, 60.0);
+  Child teleop = cr10::test::spawn_child(args, tag);
+  const int status = cr10::test::wait_child(teleop, 60.0);
   kill(sim.pid, SIGTERM);
-  const int sim_status = wait_for(sim, 10.0);
+  const int sim_status = cr10::test::wait_child(sim, 10.0);
   run.summary = slurp(teleop.out_path);
   INFO(run.summary << slurp(teleop.err_path) << slurp(sim.err_path));
   REQUIRE(status != -1);

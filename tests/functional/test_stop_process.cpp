@@ -33,14 +33,6 @@ std::string read_file(const std::string& path) {
 using cr10::test::Child;
 using cr10::test::wait_listening;
 
-Child spawn(const std::vector<std::string>& args, const std::string& tag) {
-  return cr10::test::spawn_child(args, tag + ".out", tag + ".err");
-}
-
-int wait_for(Child& c, double timeout_s) {
-  return cr10::test::wait_child(c, timeout_s);
-}
-
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -63,25 +55,15 @@ struct Log {
   }
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> f;
-  std::stringstream ss(line);
-  std::string x;
-  while (std::getline(ss, x, ',')) {
-    f.push_back(x);
-  }
-  return f;
-}
-
 Log read_log(const std::string& path) {
   Log log;
   std::ifstream in(path);
   std::string line;
   if (std::getline(in, line)) {
-    log.header = split(line);
+    log.header = cr10::test::split_csv(line);
   }
   while (std::getline(in, line)) {
-    std::vector<std::string> f = split(line);
+    std::vector<std::string> f = cr10::test::split_csv(line);
     if (f.size() == log.header.size()) {
       log.rows.push_back(std::move(f));
     }
@@ -152,7 +134,7 @@ void stop_request_case(const std::vector<std::string>& link_args, int signum, in
       CR10_TELEOP_BIN, "--realtime", "--allow-no-rt", "--joystick", "pattern:ellipse,duration=100",
       "--log",         log_path};
   args.insert(args.end(), link_args.begin(), link_args.end());
-  Child c = spawn(args, tag);
+  Child c = cr10::test::spawn_child(args, tag);
   std::this_thread::sleep_for(std::chrono::seconds(3));
   REQUIRE(kill(c.pid, signum) == 0);
   const Clock::time_point t_signal = Clock::now();
@@ -160,7 +142,7 @@ void stop_request_case(const std::vector<std::string>& link_args, int signum, in
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     kill(c.pid, second_signal);
   }
-  const int status = wait_for(c, 10.0);
+  const int status = cr10::test::wait_child(c, 10.0);
   const double t_exit = seconds_since(t_signal);
   const std::string out = read_file(c.out_path);
   const std::string err = read_file(c.err_path);
@@ -206,21 +188,22 @@ TEST_CASE("SIGINT and SIGTERM in ACTIVE stop the arm under control and exit 0 (s
 TEST_CASE("SIGINT in ACTIVE on the Dobot link to cr10-sim: controlled stop, exit 0",
           "[process][stop][tcp]") {
   const int port = 39100;
-  Child sim = spawn(sim_args(port, {}), "proc_sim_sigint");
+  Child sim = cr10::test::spawn_child(sim_args(port, {}), "proc_sim_sigint");
   REQUIRE(wait_listening(port, 5.0));
   const std::string cfg = write_tcp_config("proc_sigint_tcp.yaml", port);
   stop_request_case({"--config", cfg, "--link", "tcp:127.0.0.1"}, SIGINT, 0, "proc_sigint_tcp");
   kill(sim.pid, SIGTERM);
-  wait_for(sim, 5.0);
+  cr10::test::wait_child(sim, 5.0);
   std::remove(cfg.c_str());
 }
 
 TEST_CASE("the end of --duration stops a longer run under control, exit 0", "[process][stop]") {
   const std::string log_path = "proc_duration.csv";
-  Child c = spawn({CR10_TELEOP_BIN, "--realtime", "--allow-no-rt", "--link", "sim", "--joystick",
-                   "pattern:ellipse,duration=100", "--duration", "3", "--log", log_path},
-                  "proc_duration");
-  const int status = wait_for(c, 15.0);
+  Child c = cr10::test::spawn_child(
+      {CR10_TELEOP_BIN, "--realtime", "--allow-no-rt", "--link", "sim", "--joystick",
+       "pattern:ellipse,duration=100", "--duration", "3", "--log", log_path},
+      "proc_duration");
+  const int status = cr10::test::wait_child(c, 15.0);
   const double t = seconds_since(c.started);
   const std::string out = read_file(c.out_path);
   INFO(out << read_file(c.err_path));
@@ -241,10 +224,10 @@ TEST_CASE("the end of --duration stops a longer run under control, exit 0", "[pr
 
 TEST_CASE("log write errors exit 1 with the cause; a closed stdout pipe is one", "[process][log]") {
   SECTION("--log /dev/full") {
-    Child c = spawn({CR10_TELEOP_BIN, "--link", "sim", "--joystick", "pattern:ellipse,duration=3",
-                     "--log", "/dev/full"},
-                    "proc_devfull");
-    const int status = wait_for(c, 30.0);
+    Child c = cr10::test::spawn_child({CR10_TELEOP_BIN, "--link", "sim", "--joystick",
+                                       "pattern:ellipse,duration=3", "--log", "/dev/full"},
+                                      "proc_devfull");
+    const int status = cr10::test::wait_child(c, 30.0);
     const std::string err = read_file(c.err_path);
     const std::string out = read_file(c.out_path);
     INFO(out << err);
@@ -275,15 +258,15 @@ TEST_CASE("log write errors exit 1 with the cause; a closed stdout pipe is one",
 TEST_CASE("a robot alarm from cr10-sim is logged as a robot fault with its cause",
           "[process][faults][tcp]") {
   const int port = 39110;
-  Child sim = spawn(sim_args(port, {"--alarm-after", "3"}), "proc_sim_alarm");
+  Child sim = cr10::test::spawn_child(sim_args(port, {"--alarm-after", "3"}), "proc_sim_alarm");
   REQUIRE(wait_listening(port, 5.0));
   const std::string cfg = write_tcp_config("proc_alarm.yaml", port);
   const std::string log_path = "proc_alarm.csv";
-  Child c =
-      spawn({CR10_TELEOP_BIN, "--config", cfg, "--link", "tcp:127.0.0.1", "--allow-no-rt",
-             "--joystick", "pattern:ellipse,duration=100", "--duration", "5", "--log", log_path},
-            "proc_alarm");
-  const int status = wait_for(c, 20.0);
+  Child c = cr10::test::spawn_child(
+      {CR10_TELEOP_BIN, "--config", cfg, "--link", "tcp:127.0.0.1", "--allow-no-rt", "--joystick",
+       "pattern:ellipse,duration=100", "--duration", "5", "--log", log_path},
+      "proc_alarm");
+  const int status = cr10::test::wait_child(c, 20.0);
   const std::string out = read_file(c.out_path);
   INFO(out << read_file(c.err_path));
   REQUIRE(status != -1);
@@ -308,7 +291,7 @@ TEST_CASE("a robot alarm from cr10-sim is logged as a robot fault with its cause
   CHECK(first_causes == "robot-alarm");
   CHECK(log.rows.back()[log.col("fault_causes")].find("robot-alarm") != std::string::npos);
   kill(sim.pid, SIGTERM);
-  wait_for(sim, 5.0);
+  cr10::test::wait_child(sim, 5.0);
   std::remove(cfg.c_str());
   std::remove(log_path.c_str());
 }
@@ -330,23 +313,25 @@ TEST_CASE("re-arm after the arm moved 30 degrees while the link was down: never 
       f << t << ',' << vx << ',' << vy << ',' << (held ? 1 : 0) << '\n';
     }
   }
-  Child sim1 = spawn(sim_args(port, {}), "proc_sim_rearm1");
+  Child sim1 = cr10::test::spawn_child(sim_args(port, {}), "proc_sim_rearm1");
   REQUIRE(wait_listening(port, 5.0));
   const std::string cfg = write_tcp_config("proc_rearm.yaml", port);
   const std::string log_path = "proc_rearm.csv";
-  Child c = spawn({CR10_TELEOP_BIN, "--config", cfg, "--link", "tcp:127.0.0.1", "--allow-no-rt",
-                   "--joystick", "session:" + session, "--log", log_path},
-                  "proc_rearm");
+  Child c = cr10::test::spawn_child(
+      {CR10_TELEOP_BIN, "--config", cfg, "--link", "tcp:127.0.0.1", "--allow-no-rt", "--joystick",
+       "session:" + session, "--log", log_path},
+      "proc_rearm");
   std::this_thread::sleep_for(std::chrono::seconds(3));
   kill(sim1.pid, SIGKILL);  // the controller vanishes mid-motion
-  wait_for(sim1, 5.0);
+  cr10::test::wait_child(sim1, 5.0);
   std::this_thread::sleep_for(std::chrono::seconds(2));
-  Child sim2 = spawn(sim_args(port, {"--q0", "30,0,90,0,-90,0"}), "proc_sim_rearm2");
-  const int status = wait_for(c, 40.0);
+  Child sim2 =
+      cr10::test::spawn_child(sim_args(port, {"--q0", "30,0,90,0,-90,0"}), "proc_sim_rearm2");
+  const int status = cr10::test::wait_child(c, 40.0);
   const std::string out = read_file(c.out_path);
   INFO(out << read_file(c.err_path));
   kill(sim2.pid, SIGTERM);
-  wait_for(sim2, 5.0);
+  cr10::test::wait_child(sim2, 5.0);
   REQUIRE(status != -1);
   REQUIRE(WIFEXITED(status));
   const Log log = read_log(log_path);
@@ -410,10 +395,10 @@ TEST_CASE("a robot that does not answer is a run-time failure (exit 1), not a ba
       << "link:\n  dobot:\n    dashboard_port: " << port << "\n    motion_port: " << port + 1
       << "\n    feedback_port: " << port + 2 << "\n    connect_timeout_s: 0.2\n";
   }
-  Child c = spawn({CR10_TELEOP_BIN, "--config", cfg, "--link", "tcp:127.0.0.1", "--allow-no-rt",
-                   "--joystick", "pattern:ellipse,duration=2"},
-                  "proc_noanswer");
-  const int status = wait_for(c, 30.0);
+  Child c = cr10::test::spawn_child({CR10_TELEOP_BIN, "--config", cfg, "--link", "tcp:127.0.0.1",
+                                     "--allow-no-rt", "--joystick", "pattern:ellipse,duration=2"},
+                                    "proc_noanswer");
+  const int status = cr10::test::wait_child(c, 30.0);
   INFO(read_file(c.err_path));
   REQUIRE(status != -1);
   REQUIRE(WIFEXITED(status));

@@ -19,6 +19,7 @@
 #include "firmware/csv_logger.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -475,16 +476,7 @@ TEST_CASE("log write errors are reported, and the run still stops under control"
 
 TEST_CASE("the CSV log names the fault causes and the events", "[core][log]") {
   cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
-  auto split = [](const std::string& line) {
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    std::string x;
-    while (std::getline(ss, x, ',')) {
-      f.push_back(x);
-    }
-    return f;
-  };
-  const std::vector<std::string> header = split(fw::csv_header());
+  const std::vector<std::string> header = cr10::test::split_csv(fw::csv_header());
   auto col = [&header](const std::string& name) {
     for (std::size_t i = 0; i < header.size(); ++i) {
       if (header[i] == name) {
@@ -497,12 +489,12 @@ TEST_CASE("the CSV log names the fault causes and the events", "[core][log]") {
   TickRecord r;
   r.faults = fw::kFaultRobot | fw::kFaultTracking;
   r.events = fw::kEventHoldReseeded;
-  std::vector<std::string> row = split(fw::format_csv_row(r, config.model));
+  std::vector<std::string> row = cr10::test::split_csv(fw::format_csv_row(r, config.model));
   REQUIRE(row.size() == header.size());
   CHECK(row[col("fault_causes")] == "robot-alarm+tracking");
   CHECK(row[col("events")] == "2");
   CHECK(row[col("faults")] == "144");
   r.faults = 0;
-  row = split(fw::format_csv_row(r, config.model));
+  row = cr10::test::split_csv(fw::format_csv_row(r, config.model));
   CHECK(row[col("fault_causes")] == "none");
 }

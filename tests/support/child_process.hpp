@@ -57,6 +57,11 @@ inline Child spawn_child(const std::vector<std::string>& args, const std::string
   return c;
 }
 
+//! As above, with stdout and stderr in tag.out and tag.err.
+inline Child spawn_child(const std::vector<std::string>& args, const std::string& tag) {
+  return spawn_child(args, tag + ".out", tag + ".err");
+}
+
 //! Waits up to timeout_s for the child: its wait status, or -1 after killing it (a hang).
 inline int wait_child(Child& c, double timeout_s) {
   const auto deadline = ProcessClock::now() + std::chrono::duration<double>(timeout_s);

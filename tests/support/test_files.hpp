@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace cr10::test {
 
@@ -23,6 +24,17 @@ inline std::string slurp(const std::filesystem::path& path) {
   std::stringstream ss;
   ss << f.rdbuf();
   return ss.str();
+}
+
+//! The comma-separated fields of one CSV line (no quoting: the run log has none).
+inline std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream ss(line);
+  std::string f;
+  while (std::getline(ss, f, ',')) {
+    fields.push_back(f);
+  }
+  return fields;
 }
 
 }  // namespace cr10::test
