@@ -13,7 +13,6 @@ add_subdirectory(config)
 # firmware_app: backend factories and the run loop shared by the programs (composition code).
 add_library(firmware_app STATIC
   app/src/runner.cpp
-  app/src/link_activator.cpp
   app/src/backends.cpp
   app/src/preflight.cpp
   app/src/status_line.cpp

@@ -22,10 +22,11 @@ cr10_test(test_send_stamps SOURCES test_send_stamps.cpp LIBS Threads::Threads)
 add_dependencies(test_send_stamps cr10-teleop cr10-sim)
 target_compile_definitions(test_send_stamps PRIVATE
   CR10_TELEOP_BIN="$<TARGET_FILE:cr10-teleop>" CR10_SIM_BIN="$<TARGET_FILE:cr10-sim>")
-# Re-activation on the run loop's activation thread while the tick keeps its period.
+# Re-activation requested by the core and run on the link's activation thread (DobotTcpLink
+# against the loopback controller simulator) while the tick keeps its period.
 cr10_test(test_link_activation
   SOURCES test_link_activation.cpp
-  LIBS firmware_app firmware_core firmware_config hal_host platform Threads::Threads)
+  LIBS firmware_app firmware_core firmware_config hal_host hal_linux platform Threads::Threads)
 # The run summary against cr10-analyze's reading of the same log; flat memory over 10 h.
 cr10_test(test_run_summary
   SOURCES test_run_summary.cpp

@@ -15,6 +15,7 @@
 #include "alloc_counter.hpp"
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_codec/canopen_config.hpp"
 #include "hal_host/cia402_drive_sim.hpp"
 #include "hal_host/scripted_joystick.hpp"
@@ -114,7 +115,7 @@ struct CanRig {
       return now_ns;
     });
     REQUIRE(link->init(error));
-    const bool ok = link->activate(error);
+    const bool ok = cr10::hal::activate_and_wait(*link, error);
     INFO(error);
     REQUIRE(ok);
     joy = std::make_unique<OperatorJoystick>(pattern, seed);
@@ -273,7 +274,7 @@ TEST_CASE("a drive fault (EMCY, statusword Fault): controlled stop, FAULT, reset
 
   // Re-activation resets the fault with a rising edge of controlword bit 7.
   std::string error;
-  const bool ok = rig.link->activate(error);
+  const bool ok = cr10::hal::activate_and_wait(*rig.link, error);
   INFO(error);
   REQUIRE(ok);
   CHECK(rig.drives->fault_resets() == 1U);
@@ -310,11 +311,11 @@ TEST_CASE("bring-up names the node and the step when a drive does not answer",
   CHECK_FALSE(rig.link->armed());
   rig.drives->inject_silence(4, true);
   std::string error;
-  CHECK_FALSE(rig.link->activate(error));
+  CHECK_FALSE(cr10::hal::activate_and_wait(*rig.link, error));
   CHECK(error.find("node 5 (joint 5)") != std::string::npos);
   CHECK(error.find("boot-up") != std::string::npos);
   rig.drives->clear_injections();
-  const bool ok = rig.link->activate(error);
+  const bool ok = cr10::hal::activate_and_wait(*rig.link, error);
   INFO(error);
   CHECK(ok);
 }
@@ -340,7 +341,7 @@ TEST_CASE("bring-up fails with the SDO abort when a drive refuses the PDO mappin
     return now;
   });
   REQUIRE(link.init(error));
-  CHECK_FALSE(link.activate(error));
+  CHECK_FALSE(cr10::hal::activate_and_wait(link, error));
   CHECK(error.find("node 1 (joint 1): SDO download 1402:01 aborted: 0x06020000") !=
         std::string::npos);
 }
@@ -375,7 +376,7 @@ TEST_CASE("threaded CanopenLink: I/O thread brings the drives up and streams in 
   });
   CanopenLink link(bus, std::move(master), CanopenLink::Mode::kThreaded);
   REQUIRE(link.init(error));
-  const bool ok = link.activate(error);
+  const bool ok = cr10::hal::activate_and_wait(link, error);
   INFO(error);
   REQUIRE(ok);
   CHECK(std::string(link.name()) == "can:socketpair:master");

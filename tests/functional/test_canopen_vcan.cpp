@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "config/teleop_config.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/cia402_drive_sim.hpp"
 #include "hal_linux/canopen_link.hpp"
 #include "hal_linux/socketcan_transport.hpp"
@@ -95,7 +96,7 @@ TEST_CASE("vcan: CanopenLink brings six simulated drives up and streams over Soc
   });
   cr10::hal::CanopenLink link(bus);
   REQUIRE(link.init(error));
-  const bool ok = link.activate(error);
+  const bool ok = cr10::hal::activate_and_wait(link, error);
   INFO(error);
   CHECK(ok);
   if (ok) {

@@ -14,6 +14,7 @@
 #include "app/runner.hpp"
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
@@ -59,7 +60,7 @@ struct Rig {
     link = std::make_unique<cr10::hal::SimRobotLink>(config.model, p, to_array(config.start_q_rad));
     std::string e;
     REQUIRE(link->init(e));
-    REQUIRE(link->activate(e));
+    REQUIRE(cr10::hal::activate_and_wait(*link, e));
     core = std::make_unique<ControlCore>(config.model, config.core, joy, *link, *ring, nullptr);
   }
   //! One tick; returns its record (the ring is drained so it never fills).
@@ -329,7 +330,7 @@ TEST_CASE("the tick allocates nothing over 1e5 ticks (1e4 in slow builds)", "[co
   cr10::hal::Cr10PlantParams pp;
   cr10::hal::SimRobotLink link(config.model, pp, to_array(config.start_q_rad));
   REQUIRE(link.init(e));
-  REQUIRE(link.activate(e));
+  REQUIRE(cr10::hal::activate_and_wait(link, e));
   auto ring = std::make_unique<RecordRing>();
   cr10::platform::ManualClock stage_clock;
   config.core.startup_release_required = false;  // the scripted operator holds the deadman at start

@@ -19,6 +19,7 @@
 #include "config/teleop_config.hpp"
 #include "control/kinematics.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
 
@@ -102,14 +103,17 @@ class TapLink final : public hal::RobotLink {
   std::uint64_t accepted = 0;  //!< commands handed on to the simulated robot
 
   bool init(std::string& error) override { return sim_.init(error); }
-  bool activate(std::string& error) override {
-    if (cut) {
-      error = "link down";
-      return false;
+  void request_activation() noexcept override {
+    refused_ = cut;  // a link that is down cannot be activated
+    if (!refused_) {
+      sim_.request_activation();
     }
-    return sim_.activate(error);
+  }
+  [[nodiscard]] hal::LinkActivation activation() const noexcept override {
+    return refused_ ? hal::LinkActivation::kFailed : sim_.activation();
   }
   hal::DeviceStatus read(std::int64_t now_ns, hal::RobotFeedback& out) noexcept override {
+    out.activation = activation();
     hal::RobotFeedback fb = last_;
     const hal::DeviceStatus st = sim_.read(now_ns, fb);
     if (cut) {
@@ -117,6 +121,7 @@ class TapLink final : public hal::RobotLink {
     }
     if (freeze && have_) {
       out = last_;
+      out.activation = activation();
       return last_status_;
     }
     if (corrupt_joint >= 0) {
@@ -127,6 +132,7 @@ class TapLink final : public hal::RobotLink {
     last_status_ = st;
     have_ = true;
     out = fb;
+    out.activation = activation();
     return st;
   }
   hal::DeviceStatus write(const hal::ServoCommand& cmd) noexcept override {
@@ -157,6 +163,7 @@ class TapLink final : public hal::RobotLink {
   hal::RobotFeedback last_{};
   hal::DeviceStatus last_status_ = hal::DeviceStatus::kNoData;
   bool have_ = false;
+  bool refused_ = false;
 };
 
 //! The core on the freezable pad and the tapped simulated CR10 (the configured plant), ticked by
@@ -185,7 +192,7 @@ struct Rig {
     link = std::make_unique<TapLink>(*sim);
     std::string e;
     REQUIRE(link->init(e));
-    REQUIRE(link->activate(e));
+    REQUIRE(cr10::hal::activate_and_wait(*link, e));
     REQUIRE(config.core.validate() == nullptr);
     core = std::make_unique<ControlCore>(config.model, config.core, joy, *link, *ring, nullptr);
   }
@@ -206,13 +213,6 @@ struct Rig {
     REQUIRE(records.back().tick == core->last_record().tick);
     if (link->accepted > accepted_before) {
       sent.back() = records.back().q_cmd_rad;
-    }
-    // The run loop's part of a re-arm on a link that is down (app::run_session does the same).
-    if (core->link_activation_requested()) {
-      std::string e;
-      if (link->activate(e)) {
-        core->link_reactivated();
-      }
     }
     return records.back();
   }

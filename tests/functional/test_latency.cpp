@@ -20,6 +20,7 @@
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
 #include "firmware/csv_logger.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "test_files.hpp"
 
@@ -97,7 +98,7 @@ TEST_CASE("record latency equals tick time minus the joystick sample's receive t
   cr10::hal::SimRobotLink link(config.model, pp, to_array(config.start_q_rad));
   std::string e;
   REQUIRE(link.init(e));
-  REQUIRE(link.activate(e));
+  REQUIRE(cr10::hal::activate_and_wait(link, e));
   auto ring = std::make_unique<RecordRing>();
   ControlCore core(config.model, config.core, joy, link, *ring, nullptr);
 
@@ -148,7 +149,7 @@ TEST_CASE("nothing sent means no latency: -1 in the record", "[core][latency]") 
   cr10::hal::SimRobotLink link(config.model, pp, to_array(config.start_q_rad));
   std::string e;
   REQUIRE(link.init(e));
-  REQUIRE(link.activate(e));
+  REQUIRE(cr10::hal::activate_and_wait(link, e));
   auto ring = std::make_unique<RecordRing>();
   ControlCore core(config.model, config.core, joy, link, *ring, nullptr);
   std::int64_t now = 1'000'000'000;
@@ -208,7 +209,11 @@ class EveryOtherTickLink final : public cr10::hal::RobotLink {
  public:
   explicit EveryOtherTickLink(const cr10::hal::JointArray& q0) { fb_.q_rad = q0; }
   bool init(std::string& /*error*/) override { return true; }
-  bool activate(std::string& /*error*/) override { return true; }
+  // Always active: an activation request succeeds at once.
+  void request_activation() noexcept override {}
+  cr10::hal::LinkActivation activation() const noexcept override {
+    return cr10::hal::LinkActivation::kActive;
+  }
   cr10::hal::DeviceStatus read(std::int64_t now_ns,
                                cr10::hal::RobotFeedback& out) noexcept override {
     if (reads_++ % 2 == 1 && pending_.sequence != 0) {
@@ -223,6 +228,7 @@ class EveryOtherTickLink final : public cr10::hal::RobotLink {
     ++fb_.sequence;
     fb_.mode = cr10::hal::RobotMode::kEnable;
     out = fb_;
+    out.activation = cr10::hal::LinkActivation::kActive;
     return cr10::hal::DeviceStatus::kOk;
   }
   cr10::hal::DeviceStatus write(const cr10::hal::ServoCommand& cmd) noexcept override {

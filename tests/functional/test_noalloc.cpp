@@ -23,6 +23,7 @@
 #include "config/teleop_config.hpp"
 #include "eigen_malloc_check.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "platform/clock.hpp"
@@ -151,7 +152,7 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
   pp.seed = 5;
   cr10::hal::SimRobotLink link(config.model, pp, to_array(config.start_q_rad));
   REQUIRE(link.init(e));
-  REQUIRE(link.activate(e));
+  REQUIRE(cr10::hal::activate_and_wait(link, e));
   auto ring = std::make_unique<RecordRing>();
   // A manual stage clock: the per-stage timing path (PerfCounter, seqlock) runs too.
   cr10::platform::ManualClock stage_clock;

@@ -9,9 +9,12 @@
 // The peers' processes are started before the counted span opens; restarting cr10-sim inside it
 // uses argv and file actions prepared before.
 //
-// Allocations made by RobotLink::activate() on the calling thread (the re-arm after a link or
-// robot fault: a blocking lifecycle call, like init()) are counted separately and reported; every
-// other allocation of the process during the span must be zero.
+// Allocations made by the re-activations the core requests (the re-arm after a link or robot
+// fault: a lifecycle step, like init(), which may allocate by contract) are counted separately
+// and reported: those of the link's activation thread (DobotTcpLink; it carries the name
+// LinkRuntime::kActivationThreadName), and those inside RobotLink::request_activation() on the
+// tick's thread (the lockstep CANopen bring-up, which runs inside the call). Every other
+// allocation of the process during the span must be zero.
 #include <catch2/catch.hpp>
 
 #include <fcntl.h>
@@ -37,10 +40,12 @@
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
 #include "firmware/csv_logger.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_codec/canopen_config.hpp"
 #include "hal_host/cia402_drive_sim.hpp"
 #include "hal_linux/canopen_link.hpp"
 #include "hal_linux/dobot_tcp_link.hpp"
+#include "hal_linux/link_runtime.hpp"
 #include "hal_linux/socketcan_transport.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
@@ -139,7 +144,16 @@ class TamperLink final : public hal::RobotLink {
   int reads_left = 0;  //!< reads still spoiled (kOffset is a glitch of a few reads)
 
   bool init(std::string& error) override { return inner_.init(error); }
-  bool activate(std::string& error) override { return inner_.activate(error); }
+  //! Allocations inside request_activation() on the calling thread (the lockstep bring-up).
+  std::uint64_t request_allocations = 0;
+  void request_activation() noexcept override {
+    const cr10::test::AllocationScope own;
+    inner_.request_activation();
+    request_allocations += own.allocations();
+  }
+  [[nodiscard]] hal::LinkActivation activation() const noexcept override {
+    return inner_.activation();
+  }
   hal::DeviceStatus read(std::int64_t now_ns, hal::RobotFeedback& out) noexcept override {
     const hal::DeviceStatus s = inner_.read(now_ns, out);
     if (mode == Mode::kNone || reads_left <= 0) {
@@ -192,17 +206,18 @@ struct ScenarioStats {
   std::uint64_t detected = 0;     //!< injections that brought the core to FAULT
   std::uint64_t missed = 0;       //!< injections the core did not fault on in time
   std::uint64_t rearms = 0;       //!< FAULT -> IDLE transitions
-  std::uint64_t activations = 0;  //!< RobotLink::activate() calls (re-arm after a fault)
+  std::uint64_t activations = 0;  //!< activations the core requested (re-arm after a fault)
   std::uint64_t activation_failures = 0;
-  std::uint64_t activate_allocations = 0;  //!< on the calling thread inside activate()
+  std::uint64_t activate_allocations = 0;  //!< by those activations (counted apart)
   std::uint64_t active_ticks = 0;
   std::uint64_t fault_ticks = 0;
   std::array<std::uint64_t, 16> per_injection{};  //!< detected, by injection index
 };
 
 //! The operator's programme: move, inject fault k (the core's own list, then the peer's), wait
-//! for FAULT, clear the fault, release, wait until at rest, re-arm (calling activate() when the
-//! core asks for it or the link stays faulted), move again; cycling through every fault.
+//! for FAULT, clear the fault, release, wait until at rest, re-arm (when the link is down the
+//! press makes the core request an activation: hold the deadman until the link reports its
+//! result, then release and press again), move again; cycling through every fault.
 class Scenario {
  public:
   static constexpr int kCoreFaults = 7;  // stop, stale input, lost, NaN, tracking, range, NaN fb
@@ -216,9 +231,7 @@ class Scenario {
         peer_(peer),
         move_ticks_(move_ticks),
         timeout_ticks_(timeout_ticks),
-        peer_min_ticks_(peer_min_ticks) {
-    error_.reserve(512);
-  }
+        peer_min_ticks_(peer_min_ticks) {}
 
   [[nodiscard]] int injection_count() const { return kCoreFaults + peer_.count(); }
   [[nodiscard]] const char* injection_name(int k) const {
@@ -228,10 +241,12 @@ class Scenario {
     return k < kCoreFaults ? kNames[k] : peer_.name(k - kCoreFaults);
   }
 
-  //! Call after every tick. `activate_hook` runs RobotLink::activate() (counted apart).
-  template <typename Activate>
-  void after_tick(Activate&& activate_hook) {
+  //! Call after every tick.
+  void after_tick() {
     const CoreState s = core_.state();
+    const std::uint32_t events = core_.last_record().events;
+    stats_.activations += (events & fw::kEventActivationRequested) != 0U ? 1U : 0U;
+    stats_.activation_failures += (events & fw::kEventActivationFailed) != 0U ? 1U : 0U;
     stats_.causes_seen |= core_.faults();
     stats_.active_ticks += s == CoreState::kActive ? 1U : 0U;
     stats_.fault_ticks += s == CoreState::kFault ? 1U : 0U;
@@ -288,20 +303,9 @@ class Scenario {
         joy_.deadman = true;
         if (s == CoreState::kIdle || s == CoreState::kActive) {
           go(Phase::kMove);
-        } else if (phase_ticks_ >= 5) {
-          // Still in FAULT after the press: re-activate the link when the core asks for it or
-          // when the link keeps reporting a fault (a robot alarm or a drive fault needs the
-          // link's reset), then release and press again.
-          if (core_.link_activation_requested() ||
-              (core_.faults() & (fw::kFaultRobot | fw::kFaultLink | fw::kFaultFeedbackStale)) !=
-                  0U) {
-            ++stats_.activations;
-            if (activate_hook(error_)) {
-              core_.link_reactivated();
-            } else {
-              ++stats_.activation_failures;
-            }
-          }
+        } else if (phase_ticks_ >= 5 && !core_.activation_pending()) {
+          // Still in FAULT after the press, and no activation runs (or the one the press asked
+          // for has reported): release and press again.
           go(Phase::kSettle);
         }
         break;
@@ -373,18 +377,8 @@ class Scenario {
   int injection_ = 0;
   bool detected_ = false;
   CoreState prev_ = CoreState::kIdle;
-  std::string error_;  //!< activate()'s message (reserved: activate may still allocate)
   ScenarioStats stats_;
 };
-
-//! Runs `hook` (a RobotLink::activate() call) and adds the allocations it made on this thread.
-template <typename F>
-bool counted_apart(ScenarioStats& st, F&& hook) {
-  const cr10::test::AllocationScope own;
-  const bool ok = hook();
-  st.activate_allocations += own.allocations();
-  return ok;
-}
 
 //! The fault bits every run must have seen, and their names for the report.
 struct Expected {
@@ -427,8 +421,8 @@ void report_and_check(const char* what, std::uint64_t ticks, std::uint64_t total
   WARN(what << ": " << ticks << " ticks counted on all threads: " << data_path
             << " allocations on the data path (tick, link I/O, CSV logger), "
             << st.activate_allocations << " inside " << st.activations
-            << " activate() calls (re-arm; counted apart); injections " << st.injections
-            << ", detected " << st.detected << ", missed " << st.missed << ", re-arms " << st.rearms
+            << " activations (re-arm; counted apart); injections " << st.injections << ", detected "
+            << st.detected << ", missed " << st.missed << ", re-arms " << st.rearms
             << ", activation failures " << st.activation_failures << "; ACTIVE ticks "
             << st.active_ticks << ", FAULT ticks " << st.fault_ticks << "; causes seen: " << seen
             << "; per injection: " << per << "; log rows " << log_rows << ", ring drops "
@@ -809,7 +803,7 @@ TEST_CASE(
   });
   REQUIRE(can.init(error));
   {
-    const bool ok = can.activate(error);
+    const bool ok = cr10::hal::activate_and_wait(can, error);
     INFO(error);
     REQUIRE(ok);
   }
@@ -824,9 +818,6 @@ TEST_CASE(
   CanPeerFaults peer(drives, now);
   // 2 s of motion between faults; a fault must show within 1 s; peer faults last >= 0.2 s.
   Scenario sc(core, joy, link, can, peer, 250, 125, 25);
-  auto activate = [&](std::string& e) {
-    return counted_apart(sc.mutable_stats(), [&] { return can.activate(e); });
-  };
   // Warm-up (not counted): 200 ticks, the first fault cycle's code paths are not needed here.
   for (int k = 0; k < 200; ++k) {
     now += period_ns;
@@ -834,6 +825,7 @@ TEST_CASE(
     REQUIRE(drives.send(DriveCommand::kService, now));
   }
   std::uint64_t total = 0;
+  link.request_allocations = 0;
   {
     const cr10::test::ProcessAllocationScope scope;
     for (std::uint64_t k = 0; k < n; ++k) {
@@ -842,10 +834,12 @@ TEST_CASE(
       if (!drives.send(DriveCommand::kService, now)) {
         break;
       }
-      sc.after_tick(activate);
+      sc.after_tick();
     }
     total = scope.allocations();
   }
+  // The inline bring-up's allocations are inside the span's figure: take them out, report them.
+  sc.mutable_stats().activate_allocations = link.request_allocations;
   logger.stop();
   CHECK(peer.ok());
   CHECK(logger.error().empty());
@@ -884,7 +878,7 @@ TEST_CASE(
   REQUIRE(wait_connect(tcp, 10.0));
   std::string error;
   {
-    const bool ok = tcp.activate(error);
+    const bool ok = cr10::hal::activate_and_wait(tcp, error);
     INFO(error);
     REQUIRE(ok);
   }
@@ -900,9 +894,8 @@ TEST_CASE(
   // >= 0.3 s (the core's feedback watchdog faults first; the unanswered ServoJ then make the
   // link drop the command channel and reconnect).
   Scenario sc(core, joy, link, tcp, peer, 1500, 2000, 300);
-  auto activate = [&](std::string& e) {
-    return counted_apart(sc.mutable_stats(), [&] { return tcp.activate(e); });
-  };
+  // The activation thread's allocations are counted apart (by its name).
+  cr10::test::count_apart_threads_named(hal::LinkRuntime::kActivationThreadName);
   cr10::platform::MonotonicClock clock;
   cr10::platform::PeriodicTimer timer(clock, period_ns);
   timer.start(clock.now_ns() + period_ns);
@@ -911,17 +904,26 @@ TEST_CASE(
     core.tick(info.wake_ns, static_cast<std::uint32_t>(info.missed));
   }
   std::uint64_t total = 0;
+  link.request_allocations = 0;
+  const std::uint64_t apart_before = cr10::test::process_allocations_apart();
   {
     const cr10::test::ProcessAllocationScope scope;
     for (std::uint64_t k = 0; k < n; ++k) {
       const cr10::platform::TickInfo info = timer.wait_next();
       core.tick(info.wake_ns, static_cast<std::uint32_t>(info.missed));
-      sc.after_tick(activate);
+      sc.after_tick();
     }
     total = scope.allocations();
   }
   logger.stop();
-  tcp.shutdown();
+  tcp.shutdown();  // joins the activation thread: its count is complete
+  const std::uint64_t apart = cr10::test::process_allocations_apart() - apart_before;
+  cr10::test::count_apart_threads_named(nullptr);
+  // request_activation() itself must not allocate (it only wakes the activation thread): its
+  // tick-thread allocations stay in the data path's figure; the thread's are reported apart.
+  CHECK(link.request_allocations == 0U);
+  total += apart;  // report_and_check() reports the whole span and takes this figure out
+  sc.mutable_stats().activate_allocations = apart;
   CHECK(peer.ok());
   CHECK(logger.error().empty());
   const hal::DobotLinkStats ls = tcp.stats();

@@ -25,6 +25,7 @@
 #include "control/kinematics.hpp"
 #include "control/path_shaping.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
 
@@ -76,7 +77,7 @@ struct Rig {
     link = std::make_unique<hal::SimRobotLink>(config.model, p, to_array(config.start_q_rad));
     std::string e;
     REQUIRE(link->init(e));
-    REQUIRE(link->activate(e));
+    REQUIRE(cr10::hal::activate_and_wait(*link, e));
     core = std::make_unique<ControlCore>(config.model, config.core, joy, *link, *ring, nullptr);
   }
   const TickRecord& tick() {

@@ -25,6 +25,7 @@
 #include "control/limits.hpp"
 #include "control/shaping_q16.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
 #include "test_files.hpp"
@@ -81,7 +82,7 @@ struct Rig {
     link = std::make_unique<hal::SimRobotLink>(config.model, p, to_array(config.start_q_rad));
     std::string e;
     REQUIRE(link->init(e));
-    REQUIRE(link->activate(e));
+    REQUIRE(cr10::hal::activate_and_wait(*link, e));
   }
   void start() {
     REQUIRE(config.core.validate() == nullptr);

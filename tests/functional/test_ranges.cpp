@@ -24,6 +24,7 @@
 #include "control/kinematics.hpp"
 #include "control/signal_ranges.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
 #include "test_files.hpp"
@@ -130,7 +131,7 @@ RunResult run_adversarial(std::uint64_t n, std::uint32_t seed) {
   cr10::hal::SimRobotLink link(config.model, pp, q0);
   std::string e;
   REQUIRE(link.init(e));
-  REQUIRE(link.activate(e));
+  REQUIRE(cr10::hal::activate_and_wait(link, e));
   auto ring = std::make_unique<RecordRing>();
   ControlCore core(config.model, config.core, joy, link, *ring, nullptr);
 
@@ -238,12 +239,6 @@ RunResult run_adversarial(std::uint64_t n, std::uint32_t seed) {
       link.clear_injections();
       joy.connected = true;
       release_left = 3;  // re-arm: release, then press
-    }
-    if (core.link_activation_requested()) {
-      std::string err;
-      if (link.activate(err)) {
-        core.link_reactivated();
-      }
     }
     // dt jitter through the tick times: mostly the period, sometimes early, late or far late.
     const double j = u01(rng);

@@ -17,6 +17,7 @@
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
 #include "firmware/csv_logger.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "manual_joystick.hpp"
 #include "test_files.hpp"
@@ -43,11 +44,16 @@ class ManualLink final : public hal::RobotLink {
   std::vector<hal::ServoCommand> sent;
   bool follow = true;  //!< an ideal servo: the measured joints are the last command
   bool init(std::string& /*error*/) override { return true; }
-  bool activate(std::string& /*error*/) override { return true; }
+  // Always active: an activation request succeeds at once.
+  void request_activation() noexcept override {}
+  cr10::hal::LinkActivation activation() const noexcept override {
+    return cr10::hal::LinkActivation::kActive;
+  }
   hal::DeviceStatus read(std::int64_t now_ns, hal::RobotFeedback& out) noexcept override {
     fb.receive_time_ns = now_ns;
     ++fb.sequence;
     out = fb;
+    out.activation = cr10::hal::LinkActivation::kActive;
     return status;
   }
   hal::DeviceStatus write(const hal::ServoCommand& cmd) noexcept override {
@@ -132,7 +138,7 @@ std::unique_ptr<hal::SimRobotLink> make_sim(const cr10::config::TeleopConfig& c)
   auto l = std::make_unique<hal::SimRobotLink>(c.model, p, to_array(c.start_q_rad));
   std::string e;
   REQUIRE(l->init(e));
-  REQUIRE(l->activate(e));
+  REQUIRE(cr10::hal::activate_and_wait(*l, e));
   return l;
 }
 

@@ -1,11 +1,13 @@
 #include "alloc_counter.hpp"
 
 #include <execinfo.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <new>
 
 // Under a sanitizer the sanitizer owns malloc: the counter then only sees the calls --wrap
@@ -44,6 +46,24 @@ thread_local int g_thread_depth = 0;
 // with the reader (join, or the acquire of whatever ended their work).
 std::atomic<std::uint64_t> g_process_count{0};
 std::atomic<int> g_process_depth{0};
+// Threads counted apart, by name: the name (set before the scopes open), whether this thread is
+// one of them (-1: not looked up yet), and their count.
+char g_apart_name[16] = {};
+std::atomic<bool> g_apart_set{false};
+thread_local int g_thread_apart = -1;
+std::atomic<std::uint64_t> g_apart_count{0};
+
+bool thread_counted_apart() noexcept {
+  if (!g_apart_set.load(std::memory_order_acquire)) {
+    return false;
+  }
+  if (g_thread_apart < 0) {
+    char name[16] = {};
+    (void)::prctl(PR_GET_NAME, name, 0, 0, 0);  // this thread's name; no allocation
+    g_thread_apart = std::strncmp(name, g_apart_name, sizeof name) == 0 ? 1 : 0;
+  }
+  return g_thread_apart == 1;
+}
 
 // CR10_ALLOC_TRACE: backtraces left to print (read when a scope opens, never in the allocator).
 std::atomic<long> g_trace_left{0};
@@ -67,6 +87,10 @@ inline void note() noexcept {
     ++g_thread_count;
   }
   if (g_process_depth.load(std::memory_order_relaxed) > 0) {
+    if (thread_counted_apart()) {
+      g_apart_count.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     g_process_count.fetch_add(1, std::memory_order_relaxed);
     if (g_trace_left.load(std::memory_order_relaxed) > 0) {
       trace();
@@ -195,6 +219,17 @@ std::uint64_t ProcessAllocationScope::allocations() const noexcept {
 }
 std::uint64_t process_allocation_count() noexcept {
   return g_process_count.load(std::memory_order_relaxed);
+}
+void count_apart_threads_named(const char* name) noexcept {
+  if (name == nullptr) {
+    g_apart_set.store(false, std::memory_order_release);
+    return;
+  }
+  std::strncpy(g_apart_name, name, sizeof g_apart_name - 1);
+  g_apart_set.store(true, std::memory_order_release);
+}
+std::uint64_t process_allocations_apart() noexcept {
+  return g_apart_count.load(std::memory_order_relaxed);
 }
 bool counts_shared_library_allocations() noexcept {
   return CR10_ALLOC_INTERPOSE != 0;

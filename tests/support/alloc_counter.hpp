@@ -61,6 +61,15 @@ class ProcessAllocationScope {
 //! Total allocations counted process-wide while any ProcessAllocationScope was open.
 [[nodiscard]] std::uint64_t process_allocation_count() noexcept;
 
+//! Counts the allocations of the threads named `name` (pthread_setname_np; at most 15
+//! characters) apart: they are left out of ProcessAllocationScope and process_allocation_count()
+//! and counted in process_allocations_apart() instead (e.g. a link's activation thread, a
+//! lifecycle call that may allocate by contract). A thread's name is read at its first counted
+//! allocation: it must be set before. nullptr: none. Call before a scope opens.
+void count_apart_threads_named(const char* name) noexcept;
+//! Allocations of the threads counted apart while any ProcessAllocationScope was open.
+[[nodiscard]] std::uint64_t process_allocations_apart() noexcept;
+
 //! True when malloc is interposed for the whole process (allocations inside shared libraries are
 //! counted); false under a sanitizer, which owns malloc: then only statically linked callers
 //! (--wrap) and operator new are seen.

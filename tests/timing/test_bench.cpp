@@ -24,6 +24,7 @@
 #include "control/limits.hpp"
 #include "control/shaping.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/scripted_joystick.hpp"
 #include "hal_host/sim_robot_link.hpp"
 #include "platform/clock.hpp"
@@ -86,7 +87,11 @@ class EchoLink final : public cr10::hal::RobotLink {
  public:
   explicit EchoLink(const cr10::hal::JointArray& q0) { fb_.q_rad = q0; }
   bool init(std::string& /*error*/) override { return true; }
-  bool activate(std::string& /*error*/) override { return true; }
+  // Always active: an activation request succeeds at once.
+  void request_activation() noexcept override {}
+  cr10::hal::LinkActivation activation() const noexcept override {
+    return cr10::hal::LinkActivation::kActive;
+  }
   void deactivate() noexcept override {}
   cr10::hal::DeviceStatus read(std::int64_t now_ns,
                                cr10::hal::RobotFeedback& out) noexcept override {
@@ -94,6 +99,7 @@ class EchoLink final : public cr10::hal::RobotLink {
     fb_.sequence += 1;
     fb_.mode = cr10::hal::RobotMode::kEnable;
     out = fb_;
+    out.activation = cr10::hal::LinkActivation::kActive;
     return cr10::hal::DeviceStatus::kOk;
   }
   cr10::hal::DeviceStatus write(const cr10::hal::ServoCommand& cmd) noexcept override {
@@ -208,7 +214,7 @@ struct CoreBench {
       link = std::make_unique<EchoLink>(to_array(config.start_q_rad));
     }
     (void)link->init(e);
-    (void)link->activate(e);
+    (void)cr10::hal::activate_and_wait(*link, e);
     core = std::make_unique<ControlCore>(config.model, config.core, *joy, *link, *ring,
                                          stage_timing ? &stage_clock : nullptr);
     for (int k = 0; k < 200; ++k) {  // past the start delay: moving

@@ -27,6 +27,7 @@
 #include "config/argument_checks.hpp"
 #include "config/teleop_config.hpp"
 #include "firmware/control_core.hpp"
+#include "hal/link_activation.hpp"
 #include "jitter_stats.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
@@ -118,7 +119,7 @@ bool build_rig(const Options& o, double round_s, CoreRig& rig, std::string& erro
   if (!cr10::app::make_link("sim", rig.config, o.seed, rig.link, error)) {
     return false;
   }
-  if (!rig.link.link->activate(error)) {
+  if (!cr10::hal::activate_and_wait(*rig.link.link, error)) {
     return false;
   }
   rig.ring = std::make_unique<cr10::firmware::RecordRing>();

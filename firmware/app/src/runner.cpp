@@ -4,13 +4,13 @@
 #include <cmath>
 #include <memory>
 
-#include "app/link_activator.hpp"
 #include "app/status_line.hpp"
 #include "control/kinematics.hpp"
 #include "estimation/beta.hpp"
 #include "estimation/motion_window.hpp"
 #include "estimation/percentile.hpp"
 #include "firmware/csv_logger.hpp"
+#include "hal/link_activation.hpp"
 #include "platform/clock.hpp"
 #include "platform/periodic_timer.hpp"
 
@@ -82,8 +82,11 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
                        hal::RobotLink& link, const RunOptions& options) {
   RunSummary summary;
   std::string error;
-  if (!link.activate(error)) {
+  // The first activation, before the loop: the only one the run waits for. A re-arm during
+  // the run is requested by the core from its tick and followed through read().
+  if (!hal::activate_and_wait(link, error, options.stop_flag)) {
     summary.error = std::string("robot link ") + link.name() + ": " + error;
+    link.deactivate();
     return summary;
   }
 
@@ -161,6 +164,22 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
                      t);
       }
       path.refused_prev = refused;
+      // The re-activations the core asked for (they run on the link's side, the tick does
+      // not wait): their result, in the link's words.
+      if ((r.events & firmware::kEventActivationSucceeded) != 0U) {
+        status.interrupt();
+        std::fprintf(notices,
+                     "cr10-teleop: %.3f s: robot link %s active again; press the deadman to arm\n",
+                     t, link.name());
+      }
+      if ((r.events & firmware::kEventActivationFailed) != 0U) {
+        status.interrupt();
+        const std::string why = link.last_error();
+        std::fprintf(notices,
+                     "cr10-teleop: %.3f s: re-activation of robot link %s failed: %s; release "
+                     "and press the deadman to try again\n",
+                     t, link.name(), why.c_str());
+      }
     }
     status.update(r);
     path.faults_prev = r.faults;
@@ -221,10 +240,6 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     }
     logger.start_thread();
   }
-  std::unique_ptr<LinkActivator> activator;
-  if (link.activation_blocks()) {
-    activator = std::make_unique<LinkActivator>(link, notices);
-  }
   platform::PeriodicTimer timer(*clock, period_ns);
   timer.start(clock->now_ns() + period_ns);
   const std::int64_t t_start_ns = clock->now_ns();
@@ -242,31 +257,6 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
     core.tick(info.wake_ns, static_cast<std::uint32_t>(info.missed));
     if (manual != nullptr && ring->size_approx() > firmware::kRecordRingCapacity / 2) {
       logger.drain();
-    }
-    // Re-activation after a link fault: on the activation thread when activate() may block
-    // (the tick keeps its period and the core stays in FAULT until the result), else inline.
-    if (activator) {
-      if (core.link_activation_requested()) {
-        activator->request();
-      }
-      switch (activator->poll()) {
-        case LinkActivator::Result::kSucceeded:
-          core.link_reactivated();
-          break;
-        case LinkActivator::Result::kFailed:
-          core.link_activation_failed();
-          break;
-        case LinkActivator::Result::kIdle:
-        case LinkActivator::Result::kBusy:
-          break;
-      }
-    } else if (core.link_activation_requested()) {
-      std::string e;
-      if (link.activate(e)) {
-        core.link_reactivated();
-      } else {
-        core.link_activation_failed();
-      }
     }
     const double t_s = static_cast<double>(info.wake_ns - t_start_ns) * 1e-9;
     if (options.progress && t_s >= next_progress_s) {
@@ -298,7 +288,6 @@ RunSummary run_session(const config::TeleopConfig& config, hal::Joystick& joysti
       break;
     }
   }
-  activator.reset();  // waits for an activation in progress: deactivate() comes after it
   logger.stop();
   if (telemetry) {
     telemetry->stop();

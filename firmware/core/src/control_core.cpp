@@ -295,6 +295,19 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   // SAFETY-CRITICAL: every cause found here leads to FAULT and a controlled stop below.
   std::uint32_t cause = config_valid_ ? 0U : static_cast<std::uint32_t>(kFaultNumeric);
   std::uint32_t events = stop_requested_ ? static_cast<std::uint32_t>(kEventStopRequested) : 0U;
+  // The activation this core asked for (a re-arm on a link that is down): it runs on the link's
+  // side and its result arrives through read(); the core never waits for it. Until then the
+  // core stays in FAULT (the link refuses commands while it is not active).
+  if (activation_pending_) {
+    if (feedback_.activation == hal::LinkActivation::kActive) {
+      activation_pending_ = false;
+      hold_reseed_ = true;  // the arm may have moved while the link was down
+      events |= kEventActivationSucceeded;
+    } else if (feedback_.activation != hal::LinkActivation::kActivating) {
+      activation_pending_ = false;  // the operator asks again: release and press
+      events |= kEventActivationFailed;
+    }
+  }
   bool joy_ok = false;
   switch (joy_status) {
     case hal::DeviceStatus::kOk:
@@ -451,9 +464,14 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           // A lost link, feedback that stopped (the links do not judge its age: an activation
           // reconnects one whose connection went silent), an alarm or a robot that left the
           // enabled state: only an activation (reconnect, ClearError(), EnableRobot()) can clear
-          // it. The operator's release and press is the deliberate request; the link refuses
-          // while the cause persists.
-          link_activation_requested_ = true;
+          // it. The operator's release and press is the deliberate request (one attempt per
+          // press, never a retry loop on a dead link); the link refuses while the cause
+          // persists. The request returns at once: the tick keeps its period.
+          if (!activation_pending_) {
+            link_.request_activation();
+            activation_pending_ = true;
+            events |= kEventActivationRequested;
+          }
         }
       }
       break;

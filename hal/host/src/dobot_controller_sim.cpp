@@ -900,6 +900,14 @@ void DobotControllerSim::raise_alarm(int alarm_id) {
   impl_->raise_alarm_locked(alarm_id);
 }
 
+void DobotControllerSim::disable_robot() {
+  const std::lock_guard<std::mutex> lock(impl_->mu);
+  if (impl_->mode != kModePowerOff && impl_->mode != kModeError) {
+    impl_->mode = kModeDisabled;
+  }
+  impl_->enable_at_ns = 0;
+}
+
 void DobotControllerSim::set_enable_behaviour(SimEnableBehaviour b) {
   const std::lock_guard<std::mutex> lock(impl_->mu);
   impl_->cfg.enable = b;

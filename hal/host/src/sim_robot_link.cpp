@@ -22,23 +22,20 @@ bool SimRobotLink::init(std::string& error) {
   return true;
 }
 
-bool SimRobotLink::activate(std::string& error) {
-  if (have_time_ && last_ns_ >= disconnect_ns_) {
-    error = "simulated robot disconnected";
-    return false;
-  }
-  if (alarm_active_ || (have_time_ && last_ns_ >= alarm_ns_)) {
-    error = "simulated robot in alarm";
-    return false;
+void SimRobotLink::request_activation() noexcept {
+  if ((have_time_ && last_ns_ >= disconnect_ns_) || alarm_active_ ||
+      (have_time_ && last_ns_ >= alarm_ns_)) {
+    activation_ = LinkActivation::kFailed;  // last_error() names the injected condition
+    return;
   }
   enabled_ = true;
   rejected_flag_ = false;
   plant_.set_target(plant_.q_rad());
-  error.clear();
-  return true;
+  activation_ = LinkActivation::kActive;
 }
 
 void SimRobotLink::deactivate() noexcept {
+  activation_ = LinkActivation::kInactive;
   enabled_ = false;
   plant_.set_target(plant_.q_rad());
 }
@@ -96,6 +93,7 @@ void SimRobotLink::advance(std::int64_t now_ns) noexcept {
 
 DeviceStatus SimRobotLink::read(std::int64_t now_ns, RobotFeedback& out) noexcept {
   advance(now_ns);
+  out.activation = activation_;
   if (last_ns_ >= disconnect_ns_) {
     return DeviceStatus::kDisconnected;
   }
@@ -104,11 +102,13 @@ DeviceStatus SimRobotLink::read(std::int64_t now_ns, RobotFeedback& out) noexcep
       return DeviceStatus::kNoData;
     }
     out = last_;
+    out.activation = activation_;
     report_sent(out);
     return DeviceStatus::kOk;
   }
   RobotFeedback fb = plant_.measured(now_ns);
   fb.sequence = ++sequence_;
+  fb.activation = activation_;
   DeviceStatus status = DeviceStatus::kOk;
   if (alarm_active_) {
     fb.mode = RobotMode::kError;

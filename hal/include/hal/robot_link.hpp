@@ -12,17 +12,22 @@ namespace cr10::hal {
 //!
 //! Lifecycle (as ros2_control's configure / activate / deactivate / shutdown / error):
 //!   init()        connects (may block up to its configured timeouts, may allocate); once.
-//!   activate()    enables the robot for servo streaming (blocking, outside the tick); clears a
-//!                 latched fault when it succeeds. Called again to re-arm after a fault.
+//!   request_activation()  asks the link to enable the robot for servo streaming and returns at
+//!                 once (wait-free, no allocation): the work (connect, ClearError/EnableRobot,
+//!                 the CANopen bring-up) runs on the backend's own thread, or at once in a
+//!                 lockstep simulation. Its progress and result arrive through read()
+//!                 (RobotFeedback::activation: kActivating, then kActive or kFailed) and
+//!                 activation(). Success clears a latched fault. Asked again to re-arm after a
+//!                 fault: the control core asks from its tick, so the tick never waits on it.
 //!   read()/write() per tick.
-//!   deactivate()  disables streaming and leaves the robot stopped; activate() may follow.
+//!   deactivate()  disables streaming and leaves the robot stopped (waits for an activation in
+//!                 progress first); an activation may follow.
 //!   shutdown()    stops and joins the backend's I/O threads, closes its transport; final.
 //!   error state   a fault latches (fault() != kNone); read()/write() then report it until a
-//!                 successful activate(). The first cause wins.
-//! Threads: init/deactivate/shutdown from the main thread; read/write from the tick thread only.
-//! The first activate() runs on the main thread before the loop; a re-activation during a run
-//! runs on the run loop's activation thread when activation_blocks() (app::LinkActivator: the
-//! tick keeps its period meanwhile), else inline between two ticks. fault() from any thread;
+//!                 successful activation. The first cause wins.
+//! Threads: init/deactivate/shutdown from the main thread; read/write/request_activation from the
+//! tick thread only (request_activation also from the main thread before the loop, see
+//! activate_and_wait() in hal/link_activation.hpp). fault(), activation() from any thread;
 //! last_error() from any thread but the tick.
 //! A backend with I/O threads publishes feedback as a snapshot that read() copies without
 //! blocking, and hands commands to its sender through a wait-free slot (hal_linux LinkRuntime).
@@ -44,22 +49,24 @@ class RobotLink {
   //! Connects. Returns false and fills `error` with a message for the operator on failure.
   [[nodiscard]] virtual bool init(std::string& error) = 0;
 
-  //! Clears errors, enables the robot and prepares servo streaming. Returns false with a
-  //! message on failure (e.g. "Control Mode Is Not Tcp"). On success the latched fault is
-  //! cleared. May be called again after a fault (the re-arm path) once the cause is gone.
-  [[nodiscard]] virtual bool activate(std::string& error) = 0;
+  //! Starts an activation (clear errors, enable the robot, prepare servo streaming; a link
+  //! whose transport is down connects again first) and returns at once. While one runs, a
+  //! request is the same request. From the call on, activation() and every read() report
+  //! kActivating until the result: kActive (the latched fault is cleared, write() accepts
+  //! commands) or kFailed (last_error() has the message, e.g. "Control Mode Is Not Tcp"). The
+  //! link refuses (kFailed at once) before init() or after shutdown(). Wait-free, no
+  //! allocation, no exception.
+  virtual void request_activation() noexcept = 0;
 
-  //! True when activate() may take longer than a tick (it waits on the network or on drives)
-  //! and is safe to run on another thread while read() and write() run on the tick thread; the
-  //! run loop then re-activates on a thread of its own. False (the default): activate() is quick
-  //! and touches state read() and write() use (a lockstep simulation), so it runs inline.
-  [[nodiscard]] virtual bool activation_blocks() const noexcept { return false; }
+  //! Where the last requested activation stands. Any thread; wait-free.
+  [[nodiscard]] virtual LinkActivation activation() const noexcept = 0;
 
   //! Copies the latest feedback into `out`. Non-blocking, no allocation, no exception.
   //! `now_ns` is the tick's monotonic time [ns]; a lockstep simulation advances to it.
   //! kOk: feedback valid (its age is now_ns - out.receive_time_ns, for the caller to judge);
   //! kNoData: none yet; kNotReady: the robot is not enabled; kDisconnected/kFault: a latched
-  //! fault (out.link_fault says which), the core must stop and fault.
+  //! fault (out.link_fault says which), the core must stop and fault. Whatever the status,
+  //! out.activation is activation() at this call.
   //! Whatever the status, out.sent_sequence / out.sent_time_ns are the newest command that went
   //! out (0 / -1: none yet) and out.sent_count the commands sent so far: a backend with an I/O
   //! thread stamps the monotonic time its sender handed the command to the transport (TCP: the
@@ -71,11 +78,12 @@ class RobotLink {
   //! Hands the current tick's validated joint target to the link. Non-blocking, no allocation.
   //! It goes out later (an I/O thread) or at once (lockstep); read() reports when, by
   //! cmd.sequence. A link that sends every N ticks keeps only the newest command; it never
-  //! sends a stale one. kNotReady before activate(); kDisconnected/kFault while a fault is
-  //! latched.
+  //! sends a stale one. kNotReady until an activation succeeded; kDisconnected/kFault while a
+  //! fault is latched.
   [[nodiscard]] virtual DeviceStatus write(const ServoCommand& cmd) noexcept = 0;
 
-  //! Stops streaming and disables the robot. Idempotent.
+  //! Stops streaming and disables the robot; activation() becomes kInactive. Waits for an
+  //! activation in progress (bounded by the link's own timeouts) first. Main thread. Idempotent.
   virtual void deactivate() noexcept = 0;
 
   //! Stops and joins the I/O threads and closes the transport; nothing may be called after it
@@ -89,7 +97,7 @@ class RobotLink {
   //! The latched cause's text (its own message, e.g. "ServoJ rejected: -40002 ...", or its
   //! describe() text and the backend's detail), followed by the last connection or activation
   //! error if there is one; without a fault, that error alone (empty if none). Cause and text are
-  //! read together: a caller that saw fault() == X gets X's text, until activate() clears it.
+  //! read together: a caller that saw fault() == X gets X's text, until an activation clears it.
   //! Any thread but the tick (allocates).
   [[nodiscard]] virtual std::string last_error() const = 0;
 

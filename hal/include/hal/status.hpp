@@ -31,7 +31,7 @@ enum class DeviceStatus : std::uint8_t {
 
 //! Why a robot link latched a fault (RobotLink::fault()). One set for every backend; the
 //! backend's own words (node, port, error code) are in RobotLink::last_error(). A latched cause
-//! stays until a successful activate(); the first cause wins.
+//! stays until a successful activation; the first cause wins.
 enum class LinkFault : std::uint8_t {
   kNone = 0,
   kConnectFailed,    //!< init() could not connect (socket, CAN interface)
@@ -115,6 +115,31 @@ enum class LinkFault : std::uint8_t {
     return DeviceStatus::kOk;
   }
   return link_down(f) ? DeviceStatus::kDisconnected : DeviceStatus::kFault;
+}
+
+//! Where a robot link's activation stands (RobotLink::activation(), and RobotFeedback::activation
+//! as seen by a read()). An activation is requested with RobotLink::request_activation(), which
+//! returns at once; its progress and result arrive through read().
+enum class LinkActivation : std::uint8_t {
+  kInactive = 0,  //!< never activated, or deactivated: the link accepts no command
+  kActivating,    //!< an activation runs (connect, clear errors, enable, drive bring-up)
+  kActive,        //!< the last activation succeeded: the latched fault was cleared then (a cause
+                  //!< latched since shows in fault(); a new activation clears it)
+  kFailed,        //!< the last activation failed; RobotLink::last_error() says why
+};
+
+[[nodiscard]] constexpr const char* to_string(LinkActivation a) noexcept {
+  switch (a) {
+    case LinkActivation::kInactive:
+      return "inactive";
+    case LinkActivation::kActivating:
+      return "activating";
+    case LinkActivation::kActive:
+      return "active";
+    case LinkActivation::kFailed:
+      return "failed";
+  }
+  return "?";
 }
 
 }  // namespace cr10::hal

@@ -65,8 +65,9 @@ struct RobotFeedback {
                                      //!< judged by the core alone (feedback_timeout_s)
   std::uint64_t sequence = 0;        //!< increments per received frame; 0 = none yet
   RobotMode mode = RobotMode::kUnknown;
-  std::uint32_t fault_flags = 0;            //!< FeedbackFaultBit mask (this frame)
-  LinkFault link_fault = LinkFault::kNone;  //!< the link's latched cause at this read
+  std::uint32_t fault_flags = 0;                          //!< FeedbackFaultBit mask (this frame)
+  LinkFault link_fault = LinkFault::kNone;                //!< the link's latched cause at this read
+  LinkActivation activation = LinkActivation::kInactive;  //!< the link's activation at this read
   // The newest command that went out (RobotLink::read(): "sent" as each backend defines it).
   std::uint64_t sent_sequence = 0;  //!< its ServoCommand::sequence; 0 = none sent yet
   std::int64_t sent_time_ns = -1;   //!< monotonic time it went out [ns]; -1 = none

@@ -160,13 +160,12 @@ struct CanopenLink::Impl {
   // ---- Shared. ----
   Mailbox<Snapshot> feedback;      // engine -> read() (tick)
   Mailbox<ServoCommand> commands;  // write() (tick) -> I/O thread (threaded mode)
-  // True from arming until deactivate() or the next activate(), also after a fault: commands are
+  // True from arming until deactivate() or the next activation, also after a fault: commands are
   // still forwarded so the healthy drives execute the controlled stop.
   std::atomic<bool> streaming{false};
-  // Threaded activation / deactivation handshake (main thread <-> I/O thread).
+  // Threaded activation / deactivation handshake (tick or main thread <-> I/O thread); the
+  // activation's result is rt.activation().
   std::atomic<std::uint32_t> activate_request{0};
-  std::atomic<std::uint32_t> activate_done{0};
-  std::atomic<bool> activate_ok{false};
   std::atomic<std::uint32_t> deactivate_request{0};
   std::atomic<std::uint32_t> deactivate_done{0};
   std::uint32_t activate_seen = 0;    // I/O thread
@@ -213,6 +212,17 @@ struct CanopenLink::Impl {
     std::vsnprintf(fail_text.data(), fail_text.size(), fmt, args);
     va_end(args);
     phase = Phase::kFailed;
+  }
+
+  // Publishes the bring-up's result: its text first (the failure, or none), then the state.
+  // The I/O thread (threaded) or the requester (lockstep); a short lock, no allocation.
+  void report_activation(bool ok) noexcept {
+    if (ok) {
+      rt.set_diag({});
+    } else {
+      rt.set_diagf("CANopen bring-up on %s: %s", label.c_str(), fail_text.data());
+    }
+    rt.set_activation(ok ? LinkActivation::kActive : LinkActivation::kFailed);
   }
 
   // True when the transport queued the frame.
@@ -455,7 +465,7 @@ struct CanopenLink::Impl {
         phase = Phase::kArmed;
         have_target = true;
         last_cmd_seq = 0;
-        rt.clear_fault();  // the activation succeeded (never on the tick: activate() or I/O)
+        rt.clear_fault();  // the activation succeeded (the I/O thread; lockstep: its requester)
         rt.arm();
         streaming.store(true, std::memory_order_release);
         bump(st.activations);
@@ -719,6 +729,7 @@ struct CanopenLink::Impl {
     const std::int64_t period = sync_period_ns();
     std::int64_t next = platform::monotonic_ns() + period;
     std::uint32_t reported = 0;
+    std::int64_t activation_start = 0;
     while (rt.running()) {
       std::int64_t now = platform::monotonic_ns();
       const std::int64_t wait_ns = std::max<std::int64_t>(0, std::min(next - now, period));
@@ -732,6 +743,7 @@ struct CanopenLink::Impl {
       if (req != activate_seen) {
         activate_seen = req;
         begin_activation(now);
+        activation_start = now;
       }
       const std::uint32_t dreq = deactivate_request.load(std::memory_order_acquire);
       if (dreq != deactivate_seen) {
@@ -753,9 +765,12 @@ struct CanopenLink::Impl {
           next += ((now - next) / period + 1) * period;
         }
       }
+      if (activate_seen != reported && phase != Phase::kArmed && phase != Phase::kFailed &&
+          now - activation_start > to_ns(activation_budget_s())) {
+        fail("bring-up did not finish within %.3f s", activation_budget_s());
+      }
       if (activate_seen != reported && (phase == Phase::kArmed || phase == Phase::kFailed)) {
-        activate_ok.store(phase == Phase::kArmed, std::memory_order_release);
-        activate_done.store(activate_seen, std::memory_order_release);
+        report_activation(phase == Phase::kArmed);
         reported = activate_seen;
       }
     }
@@ -878,56 +893,51 @@ void CanopenLink::shutdown() noexcept {
   m.rt.set_started(false);
 }
 
-bool CanopenLink::activate(std::string& error) {
+// Threaded: the I/O thread runs the bring-up and publishes its result (report_activation()).
+// Lockstep (a simulation and test mode): the bring-up runs here, through the pump.
+void CanopenLink::request_activation() noexcept {
   Impl& m = *impl_;
   if (!m.rt.started()) {
-    error = "activate() before a successful init()";
-    return false;
+    std::snprintf(m.fail_text.data(), m.fail_text.size(), "activation before a successful init()");
+    m.report_activation(false);
+    return;
   }
-  bool ok = false;
-  if (m.mode == Mode::kLockstep) {
-    std::int64_t now = m.pump();
-    const std::int64_t deadline = now + to_ns(m.activation_budget_s());
-    m.begin_activation(now);
-    while (m.phase != Phase::kArmed && m.phase != Phase::kFailed && now < deadline) {
-      now = m.pump();
-      m.receive_all(now);
-      m.cycle(now, nullptr);
-    }
-    ok = m.phase == Phase::kArmed;
-    if (!ok && m.phase != Phase::kFailed) {
-      m.fail("bring-up did not finish within %.3f s", m.activation_budget_s());
-    }
-  } else {
-    const std::uint32_t req = m.activate_request.fetch_add(1, std::memory_order_acq_rel) + 1;
-    const std::int64_t deadline = platform::monotonic_ns() + to_ns(m.activation_budget_s());
-    while (m.activate_done.load(std::memory_order_acquire) != req &&
-           platform::monotonic_ns() < deadline) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    if (m.activate_done.load(std::memory_order_acquire) != req) {
-      error = "CANopen bring-up did not finish within " + std::to_string(m.activation_budget_s()) +
-              " s";
-      m.rt.set_diag(error);
-      return false;
-    }
-    ok = m.activate_ok.load(std::memory_order_acquire);
+  if (m.rt.activation() == LinkActivation::kActivating) {
+    return;  // one runs: the same request
   }
-  if (!ok) {
-    error = std::string("CANopen bring-up on ") + m.label + ": " + m.fail_text.data();
-    m.rt.set_diag(error);
-    return false;
+  m.rt.set_activation(LinkActivation::kActivating);
+  if (m.mode == Mode::kThreaded) {
+    m.activate_request.fetch_add(1, std::memory_order_acq_rel);
+    return;
   }
-  m.rt.set_diag({});
-  return true;
+  std::int64_t now = m.pump();
+  const std::int64_t deadline = now + to_ns(m.activation_budget_s());
+  m.begin_activation(now);
+  while (m.phase != Phase::kArmed && m.phase != Phase::kFailed && now < deadline) {
+    now = m.pump();
+    m.receive_all(now);
+    m.cycle(now, nullptr);
+  }
+  if (m.phase != Phase::kArmed && m.phase != Phase::kFailed) {
+    m.fail("bring-up did not finish within %.3f s", m.activation_budget_s());
+  }
+  m.report_activation(m.phase == Phase::kArmed);
 }
 
-bool CanopenLink::activation_blocks() const noexcept {
-  return impl_->mode == Mode::kThreaded;
+LinkActivation CanopenLink::activation() const noexcept {
+  return impl_->rt.activation();
 }
 
 void CanopenLink::deactivate() noexcept {
   Impl& m = *impl_;
+  // An activation in progress ends first (the I/O thread's bring-up has its own budget).
+  while (m.mode == Mode::kThreaded && m.rt.running() &&
+         m.rt.activation() == LinkActivation::kActivating) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  if (m.rt.activation() != LinkActivation::kInactive) {
+    m.rt.set_activation(LinkActivation::kInactive);
+  }
   if (!m.rt.started() || !m.streaming.load(std::memory_order_acquire)) {
     m.rt.disarm();
     return;

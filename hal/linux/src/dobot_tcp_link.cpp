@@ -266,7 +266,7 @@ struct DobotTcpLink::Impl {
 
   // Shared state.
   std::atomic<std::int64_t> arm_time_ns{0};
-  // activate() asks the I/O thread to drop a connection that delivers no feedback.
+  // The activation asks the I/O thread to drop a connection that delivers no feedback.
   std::atomic<bool> reconnect_request{false};
   Mailbox<Snapshot> feedback;                          // I/O thread -> read() (tick)
   Mailbox<ServoCommand> commands;                      // write() (tick) -> I/O thread
@@ -605,7 +605,7 @@ struct DobotTcpLink::Impl {
       }
       if (reconnect_request.exchange(false, std::memory_order_acq_rel)) {
         std::snprintf(io_text, sizeof(io_text),
-                      "no feedback frame on port %d within %.3g s of activate(): reconnecting",
+                      "no feedback frame on port %d within %.3g s of the activation: reconnecting",
                       cfg.feedback_port, cfg.command_timeout_s);
         disconnect(LinkFault::kLinkLost, io_text);
         continue;
@@ -754,6 +754,12 @@ bool DobotTcpLink::init(std::string& error) {
   }
   m.rt.clear_fault();  // an earlier init()'s kConnectFailed
   m.rt.start_io([&m] { m.run(); });
+  m.rt.start_activation_thread([this, &m] {
+    std::string why;
+    const bool ok = activate_blocking(why);
+    m.rt.set_diag(ok ? std::string_view{} : std::string_view{why});
+    return ok;
+  });
   m.rt.set_started(true);
   return true;
 }
@@ -845,12 +851,16 @@ bool wait_until(std::int64_t deadline_ns, std::chrono::milliseconds step, Pred&&
 
 }  // namespace
 
-bool DobotTcpLink::activate(std::string& error) {
+void DobotTcpLink::request_activation() noexcept {
+  impl_->rt.request_activation();
+}
+
+LinkActivation DobotTcpLink::activation() const noexcept {
+  return impl_->rt.activation();
+}
+
+bool DobotTcpLink::activate_blocking(std::string& error) {
   Impl& m = *impl_;
-  if (!m.rt.started()) {
-    error = "activate() before a successful init()";
-    return false;
-  }
   m.rt.disarm();
   // A connection lost during the sequence (e.g. a reconnect refused while the controller still
   // holds the previous dashboard client) is retried until the connect deadline.
@@ -959,7 +969,9 @@ bool DobotTcpLink::activate_once(std::string& error) {
 
 void DobotTcpLink::deactivate() noexcept {
   Impl& m = *impl_;
+  m.rt.wait_activation();
   const bool was_armed = m.rt.disarm();
+  m.rt.set_activation(LinkActivation::kInactive);
   if (!was_armed || !connected()) {
     return;
   }
@@ -986,7 +998,7 @@ DeviceStatus DobotTcpLink::read(std::int64_t /*now_ns*/, RobotFeedback& out) noe
     out.fault_flags |= kFeedbackFaultNotEnabled;
   }
   // Safety-critical: an alarm or a robot leaving the enabled state while armed latches until
-  // activate(); the core must stop.
+  // a successful activation; the core must stop.
   if (m.rt.armed() && s.fb.sequence != 0 && (alarm || !accepts)) {
     const auto detail = static_cast<std::uint32_t>(
         (s.raw_mode & 0xFFFFU) | (static_cast<std::uint32_t>(s.error_status) << 16));

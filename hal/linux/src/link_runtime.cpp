@@ -1,5 +1,7 @@
 #include "hal_linux/link_runtime.hpp"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <cstdarg>
 #include <cstdio>
@@ -43,9 +45,74 @@ void LinkRuntime::start_io(std::function<void()> body) {
 
 void LinkRuntime::stop_io() noexcept {
   disarm();
+  if (act_.joinable()) {
+    act_quit_.store(true, std::memory_order_release);
+    // Wake the thread whether it waits for a request or not: act_quit_ is checked after every
+    // wake, and an activation in progress ends first (its own timeouts).
+    act_requested_.fetch_add(1, std::memory_order_acq_rel);
+    act_requested_.notify_one();
+    act_.join();
+  }
   running_.store(false, std::memory_order_release);
   if (io_.joinable()) {
     io_.join();
+  }
+  if (activation_.load(std::memory_order_acquire) == LinkActivation::kActivating) {
+    activation_.store(LinkActivation::kFailed, std::memory_order_release);
+  }
+}
+
+void LinkRuntime::start_activation_thread(std::function<bool()> body) {
+  act_body_ = std::move(body);
+  act_quit_.store(false, std::memory_order_release);
+  // The requests counted before the thread exists are not its own: a request made before the
+  // thread first runs must still wake it.
+  const std::uint32_t before = act_requested_.load(std::memory_order_acquire);
+  act_ = std::thread([this, before] {
+    (void)::pthread_setname_np(::pthread_self(), kActivationThreadName);  // before any allocation
+    std::uint32_t served = before;
+    for (;;) {
+      act_requested_.wait(served, std::memory_order_acquire);
+      if (act_quit_.load(std::memory_order_acquire)) {
+        return;
+      }
+      served = act_requested_.load(std::memory_order_acquire);
+      const bool ok = act_body_();
+      // The body published its text and, on success, cleared the fault and armed first.
+      activation_.store(ok ? LinkActivation::kActive : LinkActivation::kFailed,
+                        std::memory_order_release);
+      act_done_.store(served, std::memory_order_release);
+      act_done_.notify_all();
+    }
+  });
+}
+
+// SAFETY-CRITICAL: a request is taken by the activation thread exactly once, and its result is
+// visible only after the body has finished (cleared the fault and armed, or set its text): a
+// reader of activation() never sees kActive for an activation that has not succeeded.
+void LinkRuntime::request_activation() noexcept {
+  if (!act_.joinable() || act_quit_.load(std::memory_order_acquire)) {
+    activation_.store(LinkActivation::kFailed, std::memory_order_release);
+    return;
+  }
+  if (activation_.load(std::memory_order_acquire) == LinkActivation::kActivating) {
+    return;  // one runs (or was just requested): the same request
+  }
+  activation_.store(LinkActivation::kActivating, std::memory_order_release);
+  act_requested_.fetch_add(1, std::memory_order_acq_rel);
+  act_requested_.notify_one();  // a futex wake: does not block
+}
+
+void LinkRuntime::wait_activation() noexcept {
+  if (!act_.joinable()) {
+    return;
+  }
+  for (;;) {
+    const std::uint32_t done = act_done_.load(std::memory_order_acquire);
+    if (done == act_requested_.load(std::memory_order_acquire)) {
+      return;
+    }
+    act_done_.wait(done, std::memory_order_acquire);
   }
 }
 
@@ -174,6 +241,7 @@ DeviceStatus LinkRuntime::status_for(LinkFault f) const noexcept {
 
 DeviceStatus LinkRuntime::feedback_status(RobotFeedback& out, bool ready, bool alarm) noexcept {
   report_sent(out);
+  out.activation = activation();
   const LinkFault f = fault();
   out.link_fault = f;
   if (f != LinkFault::kNone) {

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_codec/dobot_frame.hpp"
 #include "hal_codec/dobot_reply.hpp"
 #include "hal_codec/dobot_request.hpp"
@@ -108,7 +109,7 @@ std::vector<ServoCommand> stream(DobotTcpLink& link, const JointArray& q0, int t
 
 bool activate_ok(DobotTcpLink& link) {
   std::string error;
-  const bool ok = link.activate(error);
+  const bool ok = cr10::hal::activate_and_wait(link, error);
   INFO("activate: " << error);
   CHECK(ok);
   return ok;
@@ -449,7 +450,7 @@ TEST_CASE("slow replies make activate fail with a timeout", "[link]") {
   DobotTcpLink link(lc);
   REQUIRE(link.init(error));
   const std::int64_t t0 = mono_ns();
-  CHECK(!link.activate(error));
+  CHECK(!cr10::hal::activate_and_wait(link, error));
   const double took = static_cast<double>(mono_ns() - t0) * 1e-9;
   CHECK(error.find("ClearError()") != std::string::npos);
   CHECK(error.find("timeout") != std::string::npos);
@@ -472,11 +473,11 @@ TEST_CASE("a refused or ignored enable is reported by activate", "[link]") {
   lc.enable_timeout_s = 0.15;
   DobotTcpLink link(lc);
   REQUIRE(link.init(error));
-  CHECK(!link.activate(error));
+  CHECK(!cr10::hal::activate_and_wait(link, error));
   CHECK(error.find("EnableRobot() failed: error -1") != std::string::npos);
   sim.set_enable_behaviour(SimEnableBehaviour::kIgnore);
   const std::int64_t t0 = mono_ns();
-  CHECK(!link.activate(error));
+  CHECK(!cr10::hal::activate_and_wait(link, error));
   CHECK(error.find("not enabled within") != std::string::npos);
   CHECK(static_cast<double>(mono_ns() - t0) * 1e-9 < 0.5);
   CHECK(link.write(ServoCommand{}) == DeviceStatus::kNotReady);
@@ -492,7 +493,7 @@ TEST_CASE("Control Mode Is Not Tcp is reported clearly by activate", "[link]") {
   REQUIRE(sim.start(error));
   DobotTcpLink link(link_config(sim, dobot::Dialect::kV4));
   REQUIRE(link.init(error));
-  CHECK(!link.activate(error));
+  CHECK(!cr10::hal::activate_and_wait(link, error));
   CHECK(error.find("Control Mode Is Not Tcp") != std::string::npos);
   CHECK(error.find("TCP mode") != std::string::npos);
   sim.set_not_tcp_mode(false);
@@ -555,7 +556,7 @@ TEST_CASE("paused feedback is returned with its age, never judged by the link", 
   // Re-arming while the stream stays silent: activate() drops and remakes the connection, then
   // reports the silence.
   const std::uint64_t connects = link.stats().connects;
-  CHECK_FALSE(link.activate(error));
+  CHECK_FALSE(cr10::hal::activate_and_wait(link, error));
   CHECK(error.find("no feedback frame") != std::string::npos);
   CHECK(link.stats().connects > connects);
   sim.set_feedback_paused(false);
@@ -714,7 +715,7 @@ TEST_CASE("link specs and configurations are validated", "[link][config]") {
   DobotTcpLink link(v);
   CHECK(!link.init(error));
   CHECK(error.find("servo_gain") != std::string::npos);
-  CHECK(!link.activate(error));
+  CHECK(!cr10::hal::activate_and_wait(link, error));
 }
 
 TEST_CASE("a truncated feedback frame is dropped, never joined with the next frame", "[link]") {

@@ -9,6 +9,7 @@
 #include "alloc_counter.hpp"
 #include "control/cr10_model.hpp"
 #include "control/dynamics.hpp"
+#include "hal/link_activation.hpp"
 #include "hal_host/cr10_plant.hpp"
 #include "hal_host/sim_robot_link.hpp"
 
@@ -273,7 +274,7 @@ TEST_CASE("sim link: lockstep read advances the plant, write sets its target", "
   CHECK(link.plant().time_s() == 0.0);  // the first read only sets the time
   CHECK(link.write(command(home(), t0, 1)) == DeviceStatus::kNotReady);
 
-  REQUIRE(link.activate(err));
+  REQUIRE(cr10::hal::activate_and_wait(link, err));
   JointArray target = home();
   target[0] += 0.05;
   std::uint64_t last_seq = fb.sequence;
@@ -304,7 +305,7 @@ TEST_CASE("sim link: non-finite and out-of-range commands are rejected", "[sim_l
   const auto model = cr10::control::default_cr10_model();
   SimRobotLink link(model, quiet(), home());
   std::string err;
-  REQUIRE(link.activate(err));
+  REQUIRE(cr10::hal::activate_and_wait(link, err));
   RobotFeedback fb;
   (void)link.read(0, fb);
   JointArray bad = home();
@@ -337,7 +338,7 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
 
   SECTION("disconnect") {
     SimRobotLink link(model, quiet(), home());
-    REQUIRE(link.activate(err));
+    REQUIRE(cr10::hal::activate_and_wait(link, err));
     link.inject_disconnect_at(10 * kTickNs);
     for (int k = 0; k < 10; ++k) {
       CHECK(link.read(k * kTickNs, fb) == DeviceStatus::kOk);
@@ -347,12 +348,12 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
     CHECK(link.read(10 * kTickNs, fb) == DeviceStatus::kDisconnected);
     CHECK(fb.sequence == seq);  // not updated
     CHECK(link.write(command(moving, 10 * kTickNs, 2)) == DeviceStatus::kDisconnected);
-    CHECK_FALSE(link.activate(err));
+    CHECK_FALSE(cr10::hal::activate_and_wait(link, err));
     CHECK_FALSE(err.empty());
   }
   SECTION("stale feedback") {
     SimRobotLink link(model, quiet(), home());
-    REQUIRE(link.activate(err));
+    REQUIRE(cr10::hal::activate_and_wait(link, err));
     link.inject_stale_feedback_from(5 * kTickNs);
     for (int k = 0; k < 5; ++k) {
       REQUIRE(link.read(k * kTickNs, fb) == DeviceStatus::kOk);
@@ -368,7 +369,7 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
   }
   SECTION("alarm") {
     SimRobotLink link(model, quiet(), home());
-    REQUIRE(link.activate(err));
+    REQUIRE(cr10::hal::activate_and_wait(link, err));
     link.inject_alarm_at(30 * kTickNs);
     for (int k = 0; k < 30; ++k) {
       REQUIRE(link.read(k * kTickNs, fb) == DeviceStatus::kOk);
@@ -383,9 +384,9 @@ TEST_CASE("sim link: injected disconnect, stale feedback and alarm", "[sim_link]
     CHECK((fb.fault_flags & cr10::hal::kFeedbackFaultAlarm) != 0);
     CHECK(std::abs(link.plant().qd_radps()[1]) < 1e-6);  // the arm halted
     CHECK(link.plant().q_rad()[1] < moving[1] - 0.1);    // short of the target
-    CHECK_FALSE(link.activate(err));
+    CHECK_FALSE(cr10::hal::activate_and_wait(link, err));
     link.clear_injections();
-    CHECK(link.activate(err));
+    CHECK(cr10::hal::activate_and_wait(link, err));
     CHECK(link.read(200 * kTickNs, fb) == DeviceStatus::kOk);
   }
 }
@@ -396,7 +397,7 @@ TEST_CASE("plant and sim link allocate nothing per tick", "[plant][sim_link][all
   p.tau_noise_nm = 0.01;
   SimRobotLink link(model, p, home());
   std::string err;
-  REQUIRE(link.activate(err));
+  REQUIRE(cr10::hal::activate_and_wait(link, err));
   RobotFeedback fb;
   int ok = 0;
   cr10::test::AllocationScope scope;

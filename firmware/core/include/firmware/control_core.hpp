@@ -135,19 +135,11 @@ class ControlCore {
   [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
   //! Shaping mode in use.
   [[nodiscard]] control::ShapingMode mode() const noexcept { return config_.shaping.mode; }
-  //! True when the operator asked to re-arm while the link is down: the caller should run
-  //! RobotLink::activate() outside the tick (app::LinkActivator), then report the result with
-  //! link_reactivated() or link_activation_failed(). Meanwhile the core stays in FAULT.
-  [[nodiscard]] bool link_activation_requested() const noexcept {
-    return link_activation_requested_;
-  }
-  void link_reactivated() noexcept {
-    link_activation_requested_ = false;
-    hold_reseed_ = true;  // the arm may have moved while the link was down
-  }
-  //! The activation failed: the request is dropped, and the operator asks again by releasing
-  //! and pressing the deadman (one attempt per press, never a retry loop on a dead link).
-  void link_activation_failed() noexcept { link_activation_requested_ = false; }
+  //! True from the tick that asked the link for an activation (the operator's re-arm while
+  //! the link is down: RobotLink::request_activation(), which does not block) until the tick
+  //! whose read() reported its result (kEventActivationSucceeded / kEventActivationFailed).
+  //! Meanwhile the core stays in FAULT and sends nothing but a hold.
+  [[nodiscard]] bool activation_pending() const noexcept { return activation_pending_; }
   //! A stop request (SIGINT/SIGTERM, the end of the run's duration or of its input): from the
   //! next tick on the core acts as on a deadman release (controlled stop from the commanded
   //! state, within the deceleration limits, then IDLE) and arms nothing again. Latched;
@@ -205,7 +197,7 @@ class ControlCore {
   bool released_since_fault_ = false;
   bool released_since_start_ = false;
   std::uint32_t buttons_prev_ = 0;
-  bool link_activation_requested_ = false;
+  bool activation_pending_ = false;
   bool stop_requested_ = false;
   //! Set after any tick without valid feedback (and on link re-activation): the arm may have
   //! moved, so the next still tick takes the hold from the measurement.

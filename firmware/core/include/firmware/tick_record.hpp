@@ -62,6 +62,9 @@ enum EventBit : std::uint32_t {
   kEventHoldReseeded = 1U << 1,     //!< the hold was taken from the measured joints
   kEventRearmRefused = 1U << 2,     //!< re-arm refused: the arm moves or is off its hold
   kEventCommandWithheld = 1U << 3,  //!< no command sent: stopped in FAULT without valid feedback
+  kEventActivationRequested = 1U << 4,  //!< the core asked the link for an activation (re-arm)
+  kEventActivationSucceeded = 1U << 5,  //!< the link reports the activation asked for active
+  kEventActivationFailed = 1U << 6,     //!< the link reports the activation asked for failed
 };
 
 //! Everything one tick produced. Units as named; times are monotonic ns.

@@ -131,6 +131,9 @@ class DobotControllerSim {
   //! The next `count` accepted ServoJ get no reply (V4; V3 sends none anyway).
   void inject_missing_acks(std::size_t count = 1);
   void raise_alarm(int alarm_id = 22);  //!< RobotMode 9 until ClearError()
+  //! RobotMode 4 (DISABLED), as when the robot's own stop or the teach pendant disables it; the
+  //! next EnableRobot() takes enable_delay_s again.
+  void disable_robot();
   void set_enable_behaviour(SimEnableBehaviour b);
   void set_not_tcp_mode(bool on);
   void set_reply_delay(double seconds);

@@ -25,12 +25,14 @@ class SimRobotLink final : public RobotLink {
 
   //! Always succeeds (nothing to connect).
   [[nodiscard]] bool init(std::string& error) override;
-  //! Enables streaming and clears a rejected-command flag. Fails with a message while an
-  //! injected alarm or disconnect is in effect.
-  [[nodiscard]] bool activate(std::string& error) override;
+  //! Activates at once (lockstep): enables streaming and clears a rejected-command flag
+  //! (kActive); kFailed while an injected alarm or disconnect is in effect (last_error() says
+  //! which).
+  void request_activation() noexcept override;
+  [[nodiscard]] LinkActivation activation() const noexcept override { return activation_; }
   //! Lockstep: advances the plant to now_ns [ns] (the first call only sets the time; time never
   //! goes back) and copies its measurement. kOk when enabled; kNotReady (mode kDisabled, flag
-  //! kFeedbackFaultNotEnabled) before activate() or after deactivate(); kDisconnected from an
+  //! kFeedbackFaultNotEnabled) before an activation or after deactivate(); kDisconnected from an
   //! injected disconnect on (out is not updated); kFault from an injected alarm on (mode kError,
   //! flag kFeedbackFaultAlarm, link_fault kRobotAlarm); kFault with link_fault
   //! kCommandRejected after a rejected command, until the next accepted one. From an injected
@@ -45,7 +47,7 @@ class SimRobotLink final : public RobotLink {
   //! model's position limits, is rejected: kFault, the target is kept, and fault() is
   //! kCommandRejected until the next accepted command.
   [[nodiscard]] DeviceStatus write(const ServoCommand& cmd) noexcept override;
-  //! Stops streaming; the plant is told to hold where it is.
+  //! Stops streaming (kInactive); the plant is told to hold where it is.
   void deactivate() noexcept override;
   //! Stops streaming as deactivate(); there is no thread to join. Idempotent.
   void shutdown() noexcept override { deactivate(); }
@@ -86,6 +88,7 @@ class SimRobotLink final : public RobotLink {
   std::int64_t last_ns_ = 0;
   bool have_time_ = false;
   bool enabled_ = false;
+  LinkActivation activation_ = LinkActivation::kInactive;
   bool rejected_flag_ = false;
   bool alarm_active_ = false;
   std::uint64_t sequence_ = 0;

@@ -2,8 +2,8 @@
 // CanopenLink: RobotLink to six CiA 402 drives in cyclic synchronous position mode (mode 8) over
 // a CAN bus (SocketCAN, or any CanTransport).
 //
-// Bring-up in activate() (docs/canopen.md): NMT reset communication and boot-up of every node;
-// SDO: heartbeat producer 0x1017, modes of operation 0x6060 = 8, interpolation period 0x60C2,
+// Bring-up on request_activation() (docs/canopen.md): NMT reset communication and boot-up of every
+// node; SDO: heartbeat producer 0x1017, modes of operation 0x6060 = 8, interpolation period 0x60C2,
 // optionally the RPDO/TPDO COB-IDs, transmission type and mappings; read back 0x6061; NMT start;
 // controlword 0x06, 0x07, 0x0F on consecutive SYNC cycles (a fault is reset first with a rising
 // edge of bit 7) with the target position copied from the actual position. Then every SYNC
@@ -11,7 +11,7 @@
 // with a TPDO (statusword, actual position, torque). Heartbeats and TPDO ages are monitored;
 // a lost heartbeat or TPDO, a bus-off error frame or a transport error latch kLinkLost; a drive
 // fault or an EMCY kDriveFault; a drive leaving Operation Enabled or NMT Operational kNotEnabled
-// (hal::LinkFault; last_error() names the node and what it saw), until activate() succeeds.
+// (hal::LinkFault; last_error() names the node and what it saw), until an activation succeeds.
 // After a fault the link keeps streaming the core's commands to the drives that still follow
 // them, so the controlled stop is executed by the healthy axes.
 //
@@ -20,8 +20,8 @@
 // read() and write() only touch the LinkRuntime's mailboxes and atomics
 // (hal_linux/link_runtime.hpp: the fault latch, mailboxes, diagnostics and I/O thread this link
 // shares with DobotTcpLink). Mode::kLockstep (host tests): no thread; read() receives and monitors
-// at the tick's time, every N-th write() sends the RPDOs and the SYNC, and activate() advances the
-// world through a pump callback. A run is then a pure function of its inputs.
+// at the tick's time, every N-th write() sends the RPDOs and the SYNC, and the bring-up advances
+// the world through a pump callback. A run is then a pure function of its inputs.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -46,14 +46,15 @@ struct CanopenLinkStats {
   std::uint64_t tx_full = 0;         //!< frames dropped because the transmit queue was full
   std::uint64_t stale_commands = 0;  //!< SYNC cycles that re-sent the previous target
   std::uint64_t link_faults = 0;     //!< faults latched
-  std::uint64_t activations = 0;     //!< successful activate() calls
+  std::uint64_t activations = 0;     //!< successful activations
 };
 
 class CanopenLink final : public RobotLink {
  public:
   enum class Mode : std::uint8_t { kThreaded, kLockstep };
   //! Lockstep only: lets the bus peers run, advances the test clock one step and returns the
-  //! new monotonic time [ns]. Called by activate() (and deactivate()) between bring-up steps.
+  //! new monotonic time [ns]. Called by request_activation() (and deactivate()) between
+  //! bring-up steps.
   using Pump = std::function<std::int64_t()>;
 
   //! Threaded, over SocketCAN on cfg.interface (opened by init()). No I/O here.
@@ -64,7 +65,7 @@ class CanopenLink final : public RobotLink {
   CanopenLink(const CanopenLink&) = delete;
   CanopenLink& operator=(const CanopenLink&) = delete;
 
-  //! Lockstep: sets the pump activate() uses. Main thread, before activate().
+  //! Lockstep: sets the pump the bring-up uses. Main thread, before init().
   void set_pump(Pump pump);
 
   //! Validates the configuration, opens the SocketCAN interface if no transport was given
@@ -73,14 +74,13 @@ class CanopenLink final : public RobotLink {
   //! ("no kernel CAN support", "interface 'can0' does not exist", "link.can.<key>: ...").
   [[nodiscard]] bool init(std::string& error) override;
 
-  //! The bring-up sequence of the file comment; resets faulted drives, and clears a latched
-  //! fault once every drive is in Operation Enabled. Blocking (threaded: real time; lockstep:
-  //! through the pump), at most bootup_timeout_s + 48 sdo_timeout_s + bootup_timeout_s +
-  //! enable_timeout_s. False with a message naming the node, the joint and the step on failure.
-  [[nodiscard]] bool activate(std::string& error) override;
-  //! Threaded: true (activate() waits for the I/O thread's bring-up through atomics). Lockstep:
-  //! false (activate() pumps the transport that read() also uses).
-  [[nodiscard]] bool activation_blocks() const noexcept override;
+  //! Starts the bring-up sequence of the file comment and returns: it resets faulted drives
+  //! and clears a latched fault once every drive is in Operation Enabled (kActive); it takes at
+  //! most bootup_timeout_s + 48 sdo_timeout_s + bootup_timeout_s + enable_timeout_s, else
+  //! kFailed with a message naming the node, the joint and the step (last_error()). Threaded:
+  //! the I/O thread runs it; wait-free. Lockstep: it runs inside this call, through the pump.
+  void request_activation() noexcept override;
+  [[nodiscard]] LinkActivation activation() const noexcept override;
 
   //! Latest complete feedback (SI units: q from 0x6064 counts, qd from 0x606C if mapped else
   //! from successive positions, tau from 0x6077 per mille of rated torque), mode kEnable while
@@ -96,11 +96,12 @@ class CanopenLink final : public RobotLink {
   //! A command is sent when a SYNC cycle first queues its target in every node's RPDO; read()
   //! reports it with that time (threaded: platform::monotonic_ns() after the RPDOs were queued;
   //! lockstep: cmd.tick_time_ns). A command replaced before the next cycle is never sent.
-  //! kNotReady before activate(); after a fault kFault / kDisconnected (the command is still
-  //! forwarded to the drives that follow it).
+  //! kNotReady until an activation succeeded; after a fault kFault / kDisconnected (the command is
+  //! still forwarded to the drives that follow it).
   [[nodiscard]] DeviceStatus write(const ServoCommand& cmd) noexcept override;
 
-  //! Stops streaming: Disable Operation (0x07) to every node on the next cycle. Idempotent.
+  //! Waits for an activation in progress, then stops streaming: Disable Operation (0x07) to
+  //! every node on the next cycle. Idempotent. Main thread.
   void deactivate() noexcept override;
 
   //! "can:IFACE" (or "can:" + the transport's name).

@@ -56,16 +56,15 @@ class DobotTcpLink final : public RobotLink {
   //! starts the I/O thread. Main thread. Returns false with a message on failure.
   [[nodiscard]] bool init(std::string& error) override;
 
-  //! Waits for the connection (reconnecting if needed, also when the open connection delivers
-  //! no feedback frame within command_timeout_s), sends ClearError() and EnableRobot(), waits
-  //! until RobotMode() is ENABLE (5) or RUNNING (7) within enable_timeout_s and a fresh feedback
-  //! frame arrived, then clears a latched fault and arms ServoJ streaming. Main thread or the
-  //! activation thread, blocking. Returns false with a message ("... Control Mode Is Not Tcp ...",
-  //! error code and meaning, timeout) on failure.
-  [[nodiscard]] bool activate(std::string& error) override;
-  //! True: activate() waits on the network; it shares only atomics and the dashboard with
-  //! read()/write(), so the run loop re-activates on its activation thread.
-  [[nodiscard]] bool activation_blocks() const noexcept override { return true; }
+  //! Starts the activation on the link's activation thread and returns at once: it waits for
+  //! the connection (reconnecting if needed, also when the open connection delivers no feedback
+  //! frame within command_timeout_s), sends ClearError() and EnableRobot(), waits until
+  //! RobotMode() is ENABLE (5) or RUNNING (7) within enable_timeout_s and a fresh feedback frame
+  //! arrived, then clears a latched fault and arms ServoJ streaming (kActive). On failure
+  //! kFailed, and last_error() has the message ("... Control Mode Is Not Tcp ...", error code
+  //! and meaning, timeout). Tick or main thread; wait-free.
+  void request_activation() noexcept override;
+  [[nodiscard]] LinkActivation activation() const noexcept override;
 
   //! Latest feedback (SI units; q from QActual, qd from QDActual, tau from MActual) with its
   //! receive time (CLOCK_MONOTONIC [ns]; its age is the core's to judge), and the newest ServoJ
@@ -80,17 +79,19 @@ class DobotTcpLink final : public RobotLink {
   //! least (N - 1/2) ticks after it, and not older than one send period; a command replaced in
   //! the slot before the I/O thread took it is never sent. The I/O thread stamps
   //! platform::monotonic_ns() once send() accepted the ServoJ's last byte; read() reports it
-  //! (RobotFeedback::sent_sequence, sent_time_ns). kNotReady before activate(),
+  //! (RobotFeedback::sent_sequence, sent_time_ns). kNotReady until an activation succeeded,
   //! kFault/kDisconnected after a fault.
   [[nodiscard]] DeviceStatus write(const ServoCommand& cmd) noexcept override;
 
-  //! Stops streaming and sends DisableRobot() (best effort). Idempotent. Main thread.
+  //! Waits for an activation in progress, stops streaming and sends DisableRobot() (best
+  //! effort). Idempotent. Main thread.
   void deactivate() noexcept override;
 
   //! "tcp:HOST (V3)" or "tcp:HOST (V4)".
   [[nodiscard]] const char* name() const noexcept override;
 
-  //! Stops the I/O thread and closes the sockets. Idempotent; also done by the destructor.
+  //! Stops the activation thread (after an activation in progress) and the I/O thread and
+  //! closes the sockets. Idempotent; also done by the destructor.
   void shutdown() noexcept override;
 
   //! The latched fault (kNone when healthy). Any thread.
@@ -102,8 +103,8 @@ class DobotTcpLink final : public RobotLink {
   [[nodiscard]] std::string last_error() const override;
 
   //! Sends one dashboard request `command` (e.g. "RobotMode()") and waits for its reply (framed,
-  //! without ';') up to command_timeout_s. Main thread, blocking. Returns false with a message on
-  //! timeout or when not connected.
+  //! without ';') up to command_timeout_s. Main thread or the activation thread, blocking. Returns
+  //! false with a message on timeout or when not connected.
   bool request(std::string_view command, std::string& reply, std::string& error);
 
   //! Counters. Any thread.
@@ -118,6 +119,7 @@ class DobotTcpLink final : public RobotLink {
   [[nodiscard]] const DobotLinkConfig& config() const noexcept;
 
  private:
+  bool activate_blocking(std::string& error);  // the activation thread's body
   bool activate_once(std::string& error);
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -4,7 +4,9 @@
 //
 // It owns: the fault latch (cause and text latched together, first cause wins until a
 // successful activation clears it), the diagnostics text, the armed and transport-up flags, the
-// init-twice check, the I/O thread's start/stop/join, and the status mapping from the latched
+// init-twice check, the I/O thread's start/stop/join, the activation state that
+// request_activation() starts and read() reports, with the activation thread for a backend whose
+// activation blocks (the Dobot dashboard sequence), and the status mapping from the latched
 // fault and the feedback to DeviceStatus, and the send stamp: the newest (sequence, send time)
 // the sender put out, which read() reports in RobotFeedback. Mailbox<T> is the newest-value slot
 // for the feedback snapshot (read wait-free by read()), for the command (written wait-free by
@@ -93,9 +95,39 @@ class LinkRuntime {
   void start_io(std::function<void()> body);
   //! True from start_io() until stop_io(). The I/O thread's loop condition. Any thread.
   [[nodiscard]] bool running() const noexcept { return running_.load(std::memory_order_acquire); }
-  //! Disarms, stops the I/O thread and joins it (within one pass of its loop). Idempotent.
-  //! Main thread.
+  //! Disarms, stops the activation thread (after the activation in progress, if any) and the
+  //! I/O thread and joins them (within one pass of its loop). Idempotent. Main thread.
   void stop_io() noexcept;
+
+  // ---- Activation: requested without blocking, followed through read(). ----
+
+  //! Where the last requested activation stands. Any thread; wait-free.
+  [[nodiscard]] LinkActivation activation() const noexcept {
+    return activation_.load(std::memory_order_acquire);
+  }
+  //! Sets it: the backend's activation machinery (kActivating when it starts one, kActive or
+  //! kFailed when it ends, kInactive on deactivate). Publish kActive only after clear_fault()
+  //! and arm(), kFailed only after the failure's text (set_diag()). Wait-free.
+  void set_activation(LinkActivation a) noexcept {
+    activation_.store(a, std::memory_order_release);
+  }
+  //! The activation thread's name (pthread_setname_np; shown by top -H, gdb, ps -L).
+  static constexpr const char* kActivationThreadName = "cr10-activate";
+  //! The activation thread, for a backend whose activation blocks on the network: `body` runs
+  //! once per request on it and returns whether it succeeded (with its text in set_diag() when
+  //! not); it must finish within its own timeouts. Main thread, at init; allocates.
+  void start_activation_thread(std::function<bool()> body);
+  //! Requests one activation on that thread: kActivating at once, then the body's result.
+  //! While one runs, the same request. Without the thread (before init, after shutdown):
+  //! kFailed. Tick or main thread (one requester at a time); wait-free, no allocation.
+  void request_activation() noexcept;
+  //! Waits until no activation runs on the activation thread (deactivate(), shutdown()).
+  //! Main thread; blocks for at most the body's own timeouts.
+  void wait_activation() noexcept;
+  //! Activations finished on the activation thread so far. Any thread.
+  [[nodiscard]] std::uint32_t activations_done() const noexcept {
+    return act_done_.load(std::memory_order_acquire);
+  }
 
   // ---- Fault latch. First cause wins; cause and text become visible together. ----
 
@@ -146,8 +178,8 @@ class LinkRuntime {
   //! The status a latched cause gives: kOk without one; kDisconnected for a transport fact
   //! (link_down()) or while the transport is down; else kFault.
   [[nodiscard]] DeviceStatus fault_status() const noexcept { return status_for(fault()); }
-  //! read()'s status for the feedback in `out` (sets out.link_fault, and out.sent_* from the
-  //! newest send stamp: report_sent()): a latched cause first,
+  //! read()'s status for the feedback in `out` (sets out.link_fault, out.activation, and
+  //! out.sent_* from the newest send stamp: report_sent()): a latched cause first,
   //! then kNoData before the first frame (out.sequence == 0), then, when the robot does not
   //! accept commands (!ready), kFault if it reports an alarm else kNotReady; else kOk. Never
   //! judges the feedback's age.
@@ -192,6 +224,14 @@ class LinkRuntime {
   std::atomic<bool> started_{false};
   std::atomic<bool> running_{false};
   std::thread io_;
+  std::atomic<LinkActivation> activation_{LinkActivation::kInactive};
+  // The activation thread: requests and results counted (the requester writes act_requested_,
+  // the activation thread act_done_); act_quit_ ends it.
+  std::function<bool()> act_body_;
+  std::thread act_;
+  std::atomic<std::uint32_t> act_requested_{0};
+  std::atomic<std::uint32_t> act_done_{0};
+  std::atomic<bool> act_quit_{false};
   Mailbox<SentStamp> sent_;                   // sender -> read()
   std::atomic<std::uint64_t> sent_count_{0};  // written by the sender only
 
