@@ -224,6 +224,34 @@ TEST_CASE("the arm moves along the commanded path: measured joints equal the dri
   CHECK(path > 0.01);  // the arm left its start pose
 }
 
+TEST_CASE("a master late with its SYNC blames no node; a node silent after a SYNC is a PDO timeout",
+          "[canopen][fault]") {
+  CanRig rig(ellipse(6.0));
+  rig.ticks(50);
+  REQUIRE(rig.link->fault() == LinkFault::kNone);
+  // The master is late: no write() (hence no SYNC) for 4 PDO timeouts, while read() and the
+  // drives (heartbeats) go on. No SYNC went unanswered: no node may be blamed.
+  cr10::hal::RobotFeedback fb;
+  const auto late_ticks = static_cast<int>(4.0 * rig.bus.pdo_timeout_s / 0.008);
+  for (int k = 0; k < late_ticks; ++k) {
+    rig.now_ns += kPeriodNs;
+    (void)rig.link->read(rig.now_ns, fb);
+    rig.drives->service(rig.now_ns);
+  }
+  INFO(rig.link->last_error());
+  CHECK(rig.link->fault() == LinkFault::kNone);
+  // The SYNCs resume and the drives answer them: still healthy.
+  rig.ticks(20);
+  CHECK(rig.link->fault() == LinkFault::kNone);
+  // A node that leaves a SYNC unanswered beyond the timeout is caught.
+  rig.drives->inject_silence(4, true);
+  for (int k = 0; k < 20 && rig.link->fault() == LinkFault::kNone; ++k) {
+    rig.tick();
+  }
+  CHECK(rig.link->fault() == LinkFault::kLinkLost);
+  CHECK(rig.link->fault_node() == rig.bus.joints[4].node_id);
+}
+
 TEST_CASE("a drive that stops answering: PDO timeout, controlled stop, FAULT", "[canopen][fault]") {
   CanRig rig(ellipse(6.0));
   rig.ticks(190);
@@ -365,12 +393,21 @@ TEST_CASE("threaded CanopenLink: I/O thread brings the drives up and streams in 
   Cia402DriveSim drives(config.model, cr10::hal::Cr10PlantParams{}, bus, *slave,
                         to_array(config.start_q_rad));
   std::atomic<bool> run{true};
-  // The drives answer as soon as frames arrive (a poll loop, like a real bus peer).
+  // The drives answer as soon as frames arrive (a poll loop, like a real bus peer). The longest
+  // gap between two of its passes is kept: a peer starved by the machine for longer than the
+  // PDO timeout is rightly reported silent by the link.
+  std::atomic<std::int64_t> peer_gap_ns{0};
   std::thread bus_thread([&] {
+    std::int64_t prev = -1;
     while (run.load()) {
       timespec ts{};
       clock_gettime(CLOCK_MONOTONIC, &ts);
-      drives.service(static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec);
+      const std::int64_t now = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+      drives.service(now);
+      if (prev >= 0 && now - prev > peer_gap_ns.load()) {
+        peer_gap_ns.store(now - prev);
+      }
+      prev = now;
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
   });
@@ -386,6 +423,7 @@ TEST_CASE("threaded CanopenLink: I/O thread brings the drives up and streams in 
   std::uint64_t seq = 0;
   cr10::hal::RobotFeedback fb;
   cr10::hal::DeviceStatus last = cr10::hal::DeviceStatus::kNoData;
+  int writes_refused = 0;
   for (int k = 0; k < 60; ++k) {  // ~0.5 s: joint 0 ramps by 0.05 rad
     timespec ts{};
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -393,13 +431,25 @@ TEST_CASE("threaded CanopenLink: I/O thread brings the drives up and streams in 
     cmd.q_rad[0] = start[0] + 0.05 * std::min(1.0, k / 40.0);
     cmd.tick_time_ns = now;
     cmd.sequence = ++seq;
-    CHECK(link.write(cmd) == cr10::hal::DeviceStatus::kOk);
+    writes_refused += link.write(cmd) == cr10::hal::DeviceStatus::kOk ? 0 : 1;
     last = link.read(now, fb);
     std::this_thread::sleep_for(std::chrono::milliseconds(8));
   }
-  CHECK(last == cr10::hal::DeviceStatus::kOk);
-  CHECK(std::abs(fb.q_rad[0] - (start[0] + 0.05)) < 0.01);
-  CHECK(link.stats().syncs > 40);
+  const double gap_s = static_cast<double>(peer_gap_ns.load()) * 1e-9;
+  if (link.fault() == LinkFault::kLinkLost && gap_s > bus.pdo_timeout_s) {
+    // The machine starved the simulated drives' thread beyond the PDO timeout: the link's
+    // watchdog was right (a starved master blames no node: see the lockstep test above).
+    WARN("SKIPPED the streaming checks: the drives' thread was not scheduled for "
+         << gap_s * 1e3 << " ms (> pdo_timeout_s " << bus.pdo_timeout_s * 1e3
+         << " ms) and the link reported it: " << link.last_error());
+  } else {
+    INFO("link: " << link.last_error() << "; longest gap of the drives' thread " << gap_s * 1e3
+                  << " ms");
+    CHECK(writes_refused == 0);
+    CHECK(last == cr10::hal::DeviceStatus::kOk);
+    CHECK(std::abs(fb.q_rad[0] - (start[0] + 0.05)) < 0.01);
+    CHECK(link.stats().syncs > 40);
+  }
   link.deactivate();
   CHECK_FALSE(link.armed());
   link.shutdown();

@@ -109,6 +109,10 @@ struct NodeState {
   bool booted = false;
   std::int64_t last_hb_ns = 0;
   std::int64_t last_tpdo_ns = 0;
+  // When the first SYNC since this node's last TPDO was sent [ns]; -1: none unanswered. The
+  // PDO watchdog judges a node by the SYNC it left unanswered, never by the time since its last
+  // TPDO: a master that was itself late sending SYNC must not blame the node.
+  std::int64_t sync_due_ns = -1;
   std::uint64_t tpdo_count = 0;
   std::uint64_t tpdo_sync = 0;  // SYNC count when the last TPDO arrived
   std::int32_t prev_position = 0;
@@ -328,6 +332,7 @@ struct CanopenLink::Impl {
       n.booted = false;
       n.nmt_known = false;
       n.tpdo_count = 0;
+      n.sync_due_ns = -1;
       n.have_prev = false;
       n.last_cw = co::kCwDisableVoltage;
       send(co::encode_nmt(co::NmtCommand::kResetCommunication, n.id));
@@ -337,7 +342,12 @@ struct CanopenLink::Impl {
     phase_start_ns = now;
   }
 
-  void send_sync(std::int64_t /*now*/) noexcept {
+  void send_sync(std::int64_t now) noexcept {
+    for (NodeState& n : nodes) {
+      if (n.sync_due_ns < 0) {
+        n.sync_due_ns = now;
+      }
+    }
     std::uint8_t counter = 0;
     if (cfg.sync_counter) {
       sync_counter = static_cast<std::uint8_t>(sync_counter >= 240 ? 1 : sync_counter + 1);
@@ -540,7 +550,7 @@ struct CanopenLink::Impl {
       return;
     }
     for (NodeState& n : nodes) {
-      if (now - n.last_tpdo_ns > to_ns(cfg.pdo_timeout_s)) {
+      if (n.sync_due_ns >= 0 && now - n.sync_due_ns > to_ns(cfg.pdo_timeout_s)) {
         latch(BusEvent::kPdoTimeout, n.id);
         return;
       }
@@ -585,6 +595,7 @@ struct CanopenLink::Impl {
     }
     bump(st.tpdos);
     n.last_tpdo_ns = now;
+    n.sync_due_ns = -1;
     ++n.tpdo_count;
     n.tpdo_sync = sync_count;
     if (cfg.tpdo.maps(co::kObjVelocityActual)) {

@@ -45,7 +45,7 @@ struct CanopenConfig {
   double tick_period_s = 0.008;         //!< the control tick period [s], [0.001, 0.05]
   int heartbeat_period_ms = 20;         //!< drive heartbeat producer time 0x1017 [ms], [5, 1000]
   double heartbeat_timeout_s = 0.1;     //!< heartbeat older than this is a fault [s]
-  double pdo_timeout_s = 0.05;          //!< TPDO older than this is a fault [s]
+  double pdo_timeout_s = 0.05;          //!< a SYNC unanswered by a TPDO this long is a fault [s]
   double sdo_timeout_s = 0.1;           //!< per SDO reply [s], [0.001, 5]
   double bootup_timeout_s = 2.0;        //!< boot-up after NMT reset communication [s], [0.01, 30]
   double enable_timeout_s = 1.0;        //!< CiA 402 enable sequence [s], [0.01, 30]
