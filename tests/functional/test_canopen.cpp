@@ -224,7 +224,7 @@ TEST_CASE("the arm moves along the commanded path: measured joints equal the dri
   CHECK(path > 0.01);  // the arm left its start pose
 }
 
-TEST_CASE("a master late with its SYNC blames no node; a node silent after a SYNC is a PDO timeout",
+TEST_CASE("a master late with its SYNC blames no node, a node silent after a SYNC is a PDO timeout",
           "[canopen][fault]") {
   CanRig rig(ellipse(6.0));
   rig.ticks(50);

@@ -569,7 +569,7 @@ TEST_CASE("numeric: a NaN stick value stops the arm and faults", "[core][safety]
   check_rearm(rig, fw::kFaultNumeric, true, [&rig] { rig.joy.pad.vx = 0.8F; });
 }
 
-TEST_CASE("stop-button: the stop button stops the arm and faults; no re-arm while it is held",
+TEST_CASE("stop-button: the stop button stops the arm and faults, no re-arm while it is held",
           "[core][safety][faults]") {
   Rig rig;
   rig.build();

@@ -222,7 +222,7 @@ TEST_CASE("the end of --duration stops a longer run under control, exit 0", "[pr
   std::remove(log_path.c_str());
 }
 
-TEST_CASE("log write errors exit 1 with the cause; a closed stdout pipe is one", "[process][log]") {
+TEST_CASE("log write errors exit 1 with the cause, a closed stdout pipe is one", "[process][log]") {
   SECTION("--log /dev/full") {
     Child c = cr10::test::spawn_child({CR10_TELEOP_BIN, "--link", "sim", "--joystick",
                                        "pattern:ellipse,duration=3", "--log", "/dev/full"},

@@ -381,7 +381,7 @@ TEST_CASE("lag bounds hold on every tick for several bounds and operator speeds"
   }
 }
 
-TEST_CASE("the arm's capability bounds the reference's acceleration; unknown means the parameter",
+TEST_CASE("the arm's capability bounds the reference's acceleration, unknown means the parameter",
           "[path_shaping]") {
   const PathParams p;
   SECTION("bounds in use") {

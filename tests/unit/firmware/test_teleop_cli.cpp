@@ -121,7 +121,7 @@ TEST_CASE("a duplicated key or a model_file directory exits 2 with file:line", "
   CHECK_THAT(d.err, Catch::Matchers::Contains("model_dir' is a directory"));
 }
 
-TEST_CASE("mode path from the command line with shaping.arithmetic q16 exits 2; other modes run",
+TEST_CASE("mode path from the command line with shaping.arithmetic q16 exits 2, other modes run",
           "[cli]") {
   const std::string config = write_file("q16.yaml", "shaping:\n  arithmetic: q16\n");
   const Run r = run("--config '" + config + "' --mode path" + kShort);

@@ -357,7 +357,7 @@ TEST_CASE("scaling: radians to counts and back, range and NaN guarded", "[canope
   CHECK(co::permille_to_nm(d, -200) == Approx(-10.0));
 }
 
-TEST_CASE("bus configuration: defaults valid; collisions and bad mappings named by key",
+TEST_CASE("bus configuration: defaults valid, collisions and bad mappings named by key",
           "[canopen][config]") {
   co::CanopenConfig c;
   std::string e;

@@ -209,7 +209,7 @@ TEST_CASE("two replies in one segment give two replies", "[codec]") {
   CHECK(rest[0] == "0,{7},GetCurrentCommandID()");
 }
 
-TEST_CASE("overlong garbage is reported and framing resumes after the next ';'", "[codec]") {
+TEST_CASE("overlong garbage is reported and framing resumes after the next ','", "[codec]") {
   ReplyFramer framer;
   std::string garbage(ReplyFramer::kCapacity + 100, 'x');
   int overflows = 0;

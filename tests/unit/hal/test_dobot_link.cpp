@@ -805,7 +805,7 @@ TEST_CASE("a garbage ServoJ reply latches a garbage-reply fault with its text, t
   CHECK(link.fault() == LinkFault::kNone);
 }
 
-TEST_CASE("every V4 ServoJ is acknowledged; a missing acknowledgement latches a fault", "[link]") {
+TEST_CASE("every V4 ServoJ is acknowledged, a missing acknowledgement latches a fault", "[link]") {
   DobotControllerSim sim(sim_config(dobot::Dialect::kV4));
   std::string error;
   REQUIRE(sim.start(error));

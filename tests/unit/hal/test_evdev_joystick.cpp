@@ -94,7 +94,7 @@ std::string unique_name() {
 
 }  // namespace
 
-TEST_CASE("evdev specs build joysticks; other specs and bad mappings are refused", "[evdev]") {
+TEST_CASE("evdev specs build joysticks, other specs and bad mappings are refused", "[evdev]") {
   std::string error;
   CHECK(cr10::hal::make_evdev_joystick("evdev:/dev/input/event3", {}, error) != nullptr);
   CHECK(cr10::hal::make_evdev_joystick("auto", {}, error) != nullptr);

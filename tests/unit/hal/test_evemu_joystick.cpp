@@ -273,7 +273,7 @@ TEST_CASE("the bundled recording decodes to a closed loop drawn with the deadman
   CHECK(max_vy == Approx((0.5F - 0.1F) / 0.9F).margin(0.02));
 }
 
-TEST_CASE("evemu specs build replay joysticks; other specs are refused", "[evemu]") {
+TEST_CASE("evemu specs build replay joysticks, other specs are refused", "[evemu]") {
   std::string error;
   CHECK(cr10::hal::make_evemu_joystick("evdev:/dev/input/event0", {}, error) == nullptr);
   CHECK(error.find("evemu:FILE") != std::string::npos);

@@ -169,7 +169,7 @@ TEST_CASE("flat and fuzz from absinfo widen the deadzone", "[gamepad_decoder]") 
   CHECK(f.stick(127 + 36, 128).vx > 0.0F);
 }
 
-TEST_CASE("axis mapping and inversion follow the mapping; stick up is +vy by default",
+TEST_CASE("axis mapping and inversion follow the mapping, stick up is +vy by default",
           "[gamepad_decoder]") {
   GamepadDecoder dec;
   REQUIRE(dec.configure(no_deadzone(), pad_axes(-32768, 32767)));
@@ -194,7 +194,7 @@ TEST_CASE("axis mapping and inversion follow the mapping; stick up is +vy by def
   CHECK(dec.state().vy == Approx(0.447F).margin(2e-3));
 }
 
-TEST_CASE("mapped buttons set their logical bits; autorepeat counts as held", "[gamepad_decoder]") {
+TEST_CASE("mapped buttons set their logical bits, autorepeat counts as held", "[gamepad_decoder]") {
   GamepadDecoder dec;
   REQUIRE(dec.configure(GamepadMapping{}, pad_axes(-32768, 32767)));
   Feeder f{dec};

@@ -316,7 +316,7 @@ TEST_CASE("mailbox reads are never torn and never go back while a writer publish
   CHECK(p.words[0] == kValues);  // the newest value wins
 }
 
-TEST_CASE("init twice is refused; the I/O thread starts, stops and joins idempotently",
+TEST_CASE("init twice is refused, the I/O thread starts, stops and joins idempotently",
           "[link_runtime]") {
   LinkRuntime rt;
   std::string error;
