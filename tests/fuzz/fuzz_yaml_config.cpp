@@ -38,17 +38,13 @@ void check(const config::TeleopConfig& cfg) {
                          cfg.sim.qd_noise_radps, cfg.sim.tau_noise_nm}) {
     CR10_FUZZ_CHECK(std::isfinite(v) && v >= 0.0);
   }
-  // The backends read the raw link section again; what load accepted must load and validate.
-  const hal::DobotLinkConfig dobot =
-      config::load_dobot_link_config(cfg.link, cfg.source, cfg.core.period_s);
+  // The backends take the link sections as loaded; what load accepted must validate.
   std::string error;
-  if (!hal::validate(dobot, error)) {
+  if (!hal::validate(cfg.dobot, error)) {
     std::fprintf(stderr, "dobot validate: %s\n", error.c_str());
     CR10_FUZZ_CHECK(false);
   }
-  const hal::canopen::CanopenConfig can =
-      config::load_can_config_from_link(cfg.link, cfg.source, cfg.core.period_s);
-  if (!hal::canopen::validate(can, error)) {
+  if (!hal::canopen::validate(cfg.can, error)) {
     std::fprintf(stderr, "can validate: %s\n", error.c_str());
     CR10_FUZZ_CHECK(false);
   }

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <string_view>
 
-#include "config/can_config.hpp"
 #include "config/dobot_config.hpp"
 #include "hal_codec/joystick_spec.hpp"
 #include "hal_host/cr10_plant.hpp"
@@ -226,16 +225,10 @@ bool make_link(const std::string& spec, const config::TeleopConfig& config, std:
     return true;
   }
   if (spec.rfind("tcp:", 0) == 0) {
-    hal::DobotLinkConfig cfg;
-    try {
-      cfg = config::load_dobot_link_config(config.link, config.source, config.core.period_s);
-    } catch (const std::exception& e) {
-      error = e.what();
-      return false;
-    }
-    const bool automatic_n =
-        !(config.link && config.link["dobot"] && config.link["dobot"]["servo_every_n_ticks"] &&
-          config.link["dobot"]["servo_every_n_ticks"].as<int>() != 0);
+    // link.dobot as loaded (validated), with the spec's host and dialect.
+    hal::DobotLinkConfig cfg = config.dobot;
+    cfg.tick_period_s = config.core.period_s;
+    const bool automatic_n = config.dobot_servo_automatic;
     if (!hal::parse_link_spec(spec, cfg, error)) {
       return false;
     }
@@ -253,13 +246,7 @@ bool make_link(const std::string& spec, const config::TeleopConfig& config, std:
     return true;
   }
   if (spec.rfind("can:", 0) == 0) {
-    hal::canopen::CanopenConfig cfg;
-    try {
-      cfg = config::load_can_config_from_link(config.link, config.source, config.core.period_s);
-    } catch (const std::exception& e) {
-      error = e.what();
-      return false;
-    }
+    hal::canopen::CanopenConfig cfg = config.can;  // link.can as loaded (validated)
     if (spec.size() > 4) {
       cfg.interface = spec.substr(4);  // can:IFACE overrides link.can.interface
     }

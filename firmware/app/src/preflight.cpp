@@ -299,16 +299,9 @@ void check_link(const PreflightOptions& o, const config::TeleopConfig* config,
                        "unknown link '" + spec + "' (sim, tcp:HOST[:v3|v4], can:IFACE)"));
     return;
   }
-  hal::DobotLinkConfig cfg;  // the ports and dialect cr10-teleop would use
+  // The ports and dialect cr10-teleop would use: link.dobot as loaded, or the defaults.
+  hal::DobotLinkConfig cfg = config != nullptr ? config->dobot : hal::DobotLinkConfig{};
   std::string error;
-  if (config != nullptr) {
-    try {
-      cfg = config::load_dobot_link_config(config->link, config->source, config->core.period_s);
-    } catch (const std::exception& e) {
-      rows.push_back(row("link", CheckNeed::kRequired, false, e.what()));
-      return;
-    }
-  }
   if (!hal::parse_link_spec(spec, cfg, error)) {
     rows.push_back(row("link", CheckNeed::kRequired, false, spec + ": " + error));
     return;

@@ -4,6 +4,8 @@
 #include <cerrno>
 #include <cstdlib>
 
+#include "config/parameters.hpp"
+
 namespace cr10::config {
 namespace {
 
@@ -66,38 +68,43 @@ double default_pdo_timeout_s(double tick_period_s, int sync_every_n_ticks) {
 
 }  // namespace
 
-co::CanopenConfig load_can_config(const YamlReader& s, double tick_period_s) {
+co::CanopenConfig default_can_config(double tick_period_s) {
   co::CanopenConfig c;
   c.tick_period_s = tick_period_s;
+  c.pdo_timeout_s = default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks);
+  return c;
+}
+
+co::CanopenConfig load_can_config(const YamlReader& s, double tick_period_s) {
+  namespace r = co::canopen_ranges;
+  co::CanopenConfig c;
+  c.tick_period_s = tick_period_s;
+  // The numbers and flags from the table (config/parameters.hpp, link.can), with the link's own
+  // ranges (hal_codec canopen_ranges); names, identifiers, mappings and joints here.
+  read_parameters(s, can_section(), c);
+  if (!s.holds("pdo_timeout_s")) {
+    c.pdo_timeout_s = default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks);
+  }
   c.interface = s.get_string_or("interface", c.interface);
-  c.sync_every_n_ticks = static_cast<int>(s.get_int_or("sync_every_n_ticks", 1, 10, 1));
   c.sync_cob_id = read_id(s, "sync_cob_id", 0x7FF, c.sync_cob_id);
-  c.sync_counter = s.get_bool_or("sync_counter", c.sync_counter);
-  c.rpdo_number = static_cast<int>(s.get_int_or("rpdo_number", 1, 4, c.rpdo_number));
-  c.tpdo_number = static_cast<int>(s.get_int_or("tpdo_number", 1, 4, c.tpdo_number));
   c.rpdo_cob_base = read_id(s, "rpdo_cob_base", 0x7FF, co::rpdo_cob_base(c.rpdo_number));
   c.tpdo_cob_base = read_id(s, "tpdo_cob_base", 0x7FF, co::tpdo_cob_base(c.tpdo_number));
-  c.configure_pdos = s.get_bool_or("configure_pdos", c.configure_pdos);
   c.rpdo = read_mapping(s, "rpdo", c.rpdo);
   c.tpdo = read_mapping(s, "tpdo", c.tpdo);
-  c.heartbeat_period_ms =
-      static_cast<int>(s.get_int_or("heartbeat_period_ms", 5, 1000, c.heartbeat_period_ms));
-  c.heartbeat_timeout_s =
-      s.get_double_or("heartbeat_timeout_s", {0.0075, 5.0}, c.heartbeat_timeout_s);
-  c.pdo_timeout_s = s.get_double_or("pdo_timeout_s", {0.0015, 5.0},
-                                    default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks));
-  c.sdo_timeout_s = s.get_double_or("sdo_timeout_s", {0.001, 5.0}, c.sdo_timeout_s);
-  c.bootup_timeout_s = s.get_double_or("bootup_timeout_s", {0.01, 30.0}, c.bootup_timeout_s);
-  c.enable_timeout_s = s.get_double_or("enable_timeout_s", {0.01, 30.0}, c.enable_timeout_s);
   if (s.has("joints")) {
     const YamlReader joints = s.sequence("joints", hal::kJointCount);
     for (std::size_t j = 0; j < hal::kJointCount; ++j) {
       const YamlReader js = joints.at(j);
       co::JointDrive& d = c.joints[j];
-      d.node_id = static_cast<std::uint8_t>(js.get_int("node_id", 1, co::kMaxNodeId));
-      d.counts_per_rad = js.get_double_or("counts_per_rad", {-1e8, 1e8}, d.counts_per_rad);
-      d.offset_counts = js.get_int_or("offset_counts", -2147483647, 2147483647, d.offset_counts);
-      d.rated_torque_nm = js.get_double_or("rated_torque_nm", {1e-3, 1e5}, d.rated_torque_nm);
+      d.node_id =
+          static_cast<std::uint8_t>(js.get_int("node_id", static_cast<std::int64_t>(r::kNodeId.min),
+                                               static_cast<std::int64_t>(r::kNodeId.max)));
+      d.counts_per_rad = js.get_double_or("counts_per_rad", r::kCountsPerRad, d.counts_per_rad);
+      d.offset_counts =
+          js.get_int_or("offset_counts", static_cast<std::int64_t>(r::kOffsetCounts.min),
+                        static_cast<std::int64_t>(r::kOffsetCounts.max), d.offset_counts);
+      d.rated_torque_nm =
+          js.get_double_or("rated_torque_nm", r::kRatedTorque_nm, d.rated_torque_nm);
       js.finish();
     }
   }
@@ -112,28 +119,6 @@ co::CanopenConfig load_can_config(const YamlReader& s, double tick_period_s) {
     s.fail(error.substr(colon + 2), error.substr(0, colon));
   }
   return c;
-}
-
-co::CanopenConfig load_can_config_from_link(const YAML::Node& link, const std::string& source,
-                                            double tick_period_s) {
-  if (!link || link.IsNull()) {
-    co::CanopenConfig c;
-    c.tick_period_s = tick_period_s;
-    c.pdo_timeout_s = default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks);
-    return c;
-  }
-  const YamlReader l(link, "link", source);
-  if (!l.is_map()) {
-    l.fail("expected a map");
-  }
-  const std::optional<YamlReader> can = l.optional_map("can");
-  if (!can) {
-    co::CanopenConfig c;
-    c.tick_period_s = tick_period_s;
-    c.pdo_timeout_s = default_pdo_timeout_s(tick_period_s, c.sync_every_n_ticks);
-    return c;
-  }
-  return load_can_config(*can, tick_period_s);
 }
 
 }  // namespace cr10::config

@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "config/parameters.hpp"
+
 namespace cr10::config {
 namespace {
 
@@ -31,6 +33,9 @@ int read_code(const YamlReader& s, std::string_view key, bool axis, int fallback
 
 hal::GamepadMapping load_gamepad_mapping(const YamlReader& s) {
   hal::GamepadMapping m;
+  // The numbers, flags and choices from the table (config/parameters.hpp, joystick.gamepad);
+  // the device codes by name here.
+  read_parameters(s, gamepad_section(), m);
   m.axis_vx = read_code(s, "axis_vx", true, m.axis_vx);
   m.axis_vy = read_code(s, "axis_vy", true, m.axis_vy);
   if (m.axis_vx < 0) {
@@ -39,22 +44,10 @@ hal::GamepadMapping load_gamepad_mapping(const YamlReader& s) {
   if (m.axis_vy < 0) {
     s.fail("a stick axis is required", "axis_vy");
   }
-  m.invert_vx = s.get_bool_or("invert_vx", m.invert_vx);
-  m.invert_vy = s.get_bool_or("invert_vy", m.invert_vy);
-  m.deadzone = static_cast<float>(s.get_double_or("deadzone", {0.0, 0.9}, m.deadzone));
-  m.deadzone_shape =
-      s.get_choice_or("deadzone_shape", {"radial", "per_axis"}, "radial") == "per_axis"
-          ? hal::DeadzoneShape::kPerAxis
-          : hal::DeadzoneShape::kRadial;
   m.button_deadman = read_code(s, "button_deadman", false, m.button_deadman);
   m.button_mode_cycle = read_code(s, "button_mode_cycle", false, m.button_mode_cycle);
   m.button_stop = read_code(s, "button_stop", false, m.button_stop);
   m.trigger_deadman = read_code(s, "trigger_deadman", true, m.trigger_deadman);
-  m.trigger_threshold =
-      static_cast<float>(s.get_double_or("trigger_threshold", {0.06, 0.99}, m.trigger_threshold));
-  m.hat_axes = s.get_bool_or("hat_axes", m.hat_axes);
-  m.hat_speed = static_cast<float>(s.get_double_or("hat_speed", {0.0, 1.0}, m.hat_speed));
-  m.software_fuzz = s.get_bool_or("software_fuzz", m.software_fuzz);
   s.finish();
   if (const char* why = hal::validate_mapping(m)) {
     // Messages start with the field name: "trigger_deadman: must differ from the stick axes".

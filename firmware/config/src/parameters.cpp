@@ -8,6 +8,9 @@
 
 #include "config/teleop_config.hpp"
 #include "control/cr10_model.hpp"
+#include "hal_codec/canopen_config.hpp"
+#include "hal_codec/dobot_config.hpp"
+#include "hal_codec/gamepad_decoder.hpp"
 
 namespace cr10::config {
 namespace {
@@ -257,14 +260,17 @@ constexpr Param<TC> kSimParams[] = {
 constexpr Param<TC> kJoystickParams[] = {
     boolean<&TC::joystick_grab>("grab", false, "exclusive access to the gamepad (EVIOCGRAB)"),
     custom<TC>("gamepad", "map", "Xbox-style mapping",
-               "evdev / evemu mapping: axes, buttons, deadzone (docs/gamepad.md)"),
+               "evdev / evemu mapping: axes, buttons, deadzone (table `joystick.gamepad`, "
+               "docs/gamepad.md)"),
 };
 
 constexpr Param<TC> kLinkParams[] = {
-    custom<TC>("dobot", "map", "DobotLinkConfig's",
-               "Dobot TCP/IP link: host, dialect, ports, ServoJ timing (docs/dobot-link.md)"),
-    custom<TC>("can", "map", "CanopenConfig's",
-               "CANopen CiA 402 link: interface, SYNC, PDOs, joints (docs/canopen.md)"),
+    custom<TC>("dobot", "map", "see `link.dobot`",
+               "Dobot TCP/IP link: host, dialect, ports, ServoJ timing (table `link.dobot`, "
+               "docs/dobot-link.md)"),
+    custom<TC>("can", "map", "see `link.can`",
+               "CANopen CiA 402 link: interface, SYNC, PDOs, joints (table `link.can`, "
+               "docs/canopen.md)"),
 };
 constexpr std::string_view kLinkRules[] = {
     "both maps are checked at load whatever --link the run uses",
@@ -287,6 +293,150 @@ constexpr Section<TC> kTeleopSections[] = {
     {"joystick", "the joystick device", kJoystickParams, {}},
     {"link", "robot-link backends", kLinkParams, kLinkRules},
 };
+
+// ---- Device and link sections: their structs live with their codecs (hal_codec), which
+// declare the ranges once (gamepad_ranges, dobot_ranges, canopen_ranges) for their validate(). ----
+
+using hal::GamepadMapping;
+namespace gr = hal::gamepad_ranges;
+
+constexpr Param<GamepadMapping> kGamepadParams[] = {
+    custom<GamepadMapping>("axis_vx", "axis name", "ABS_X",
+                           "absolute axis driving vx (ABS_X, ABS_RX, ...)"),
+    custom<GamepadMapping>("axis_vy", "axis name", "ABS_Y", "absolute axis driving vy"),
+    boolean<&GamepadMapping::invert_vx>("invert_vx", false,
+                                        "negate vx (evdev: ABS_X grows to the right)"),
+    boolean<&GamepadMapping::invert_vy>("invert_vy", true,
+                                        "negate vy (evdev: ABS_Y grows downward; stick up = +vy)"),
+    real<&GamepadMapping::deadzone>("deadzone", 0.1, gr::kDeadzone, "-",
+                                    "normalized deadzone; the output ramps 0 -> 1 outside it"),
+    choice<&GamepadMapping::deadzone_shape>(
+        "deadzone_shape", "radial", {"radial", "per_axis"},
+        "radial: on the stick vector (no axis snapping); per_axis: on each axis"),
+    custom<GamepadMapping>("button_deadman", "button name | none", "BTN_TR",
+                           "key held = deadman (right bumper)"),
+    custom<GamepadMapping>("button_mode_cycle", "button name | none", "BTN_SELECT",
+                           "key that cycles the shaping mode"),
+    custom<GamepadMapping>("button_stop", "button name | none", "BTN_EAST",
+                           "key of the stop button (B on Xbox, circle on PlayStation)"),
+    custom<GamepadMapping>("trigger_deadman", "axis name | none", "none",
+                           "analog trigger that also holds the deadman (ABS_RZ, ABS_GAS, ...)"),
+    real<&GamepadMapping::trigger_threshold>(
+        "trigger_threshold", 0.5, gr::kTriggerThreshold, "-",
+        "trigger press above which the deadman is held (released 0.05 below it)"),
+    boolean<&GamepadMapping::hat_axes>("hat_axes", true,
+                                       "the d-pad (ABS_HAT0X/Y, BTN_DPAD_*) drives vx/vy while the "
+                                       "stick is idle"),
+    real<&GamepadMapping::hat_speed>("hat_speed", 0.5, gr::kHatSpeed, "-",
+                                     "magnitude of a d-pad command"),
+    boolean<&GamepadMapping::software_fuzz>(
+        "software_fuzz", false, "apply the kernel's fuzz filter here (for unfiltered sources)"),
+};
+constexpr std::string_view kGamepadRules[] = {
+    "axis_vx and axis_vy are required and differ; trigger_deadman differs from both",
+    "a deadman is required: button_deadman or trigger_deadman",
+};
+
+using hal::DobotLinkConfig;
+namespace dr = hal::dobot_ranges;
+
+constexpr Param<DobotLinkConfig> kDobotParams[] = {
+    custom<DobotLinkConfig>("host", "text", "192.168.5.1",
+                            "controller address (LAN1 default); `--link tcp:HOST` overrides it"),
+    choice<&DobotLinkConfig::dialect>("dialect", "v4", {"v3", "v4"},
+                                      "TCP/IP protocol generation (`--link tcp:HOST:v3` too)"),
+    integer<&DobotLinkConfig::dashboard_port>("dashboard_port", 29999, dr::kPort, "-",
+                                              "dashboard port (V4: dashboard and motion)"),
+    integer<&DobotLinkConfig::motion_port>("motion_port", 30003, dr::kPort, "-",
+                                           "motion command port (V3 only)"),
+    integer<&DobotLinkConfig::feedback_port>("feedback_port", 30004, dr::kPort, "-",
+                                             "feedback frame port (1440-byte frames)"),
+    custom<DobotLinkConfig>("servo_every_n_ticks", "integer", "0: automatic",
+                            "a ServoJ every N ticks, [1, 100]; 0: the smallest N whose t = N "
+                            "tick the dialect accepts (V3 t >= 0.02 s, V4 t >= 0.004 s)"),
+    real<&DobotLinkConfig::servo_gain>("servo_gain", 500.0, dr::kServoGain, "-", "ServoJ `gain`"),
+    real<&DobotLinkConfig::servo_lookahead>("servo_lookahead", 50.0, dr::kServoLookahead, "-",
+                                            "ServoJ `lookahead_time` (V3) / `aheadtime` (V4)"),
+    real<&DobotLinkConfig::connect_timeout_s>("connect_timeout_s", 2.0, dr::kConnectTimeout_s, "s",
+                                              "per-socket connect timeout"),
+    real<&DobotLinkConfig::command_timeout_s>(
+        "command_timeout_s", 1.0, dr::kCommandTimeout_s, "s",
+        "dashboard reply timeout; also how long an activation waits for a feedback frame before "
+        "it reconnects a silent connection"),
+    real<&DobotLinkConfig::enable_timeout_s>("enable_timeout_s", 5.0, dr::kEnableTimeout_s, "s",
+                                             "wait for RobotMode ENABLE after EnableRobot()"),
+    real<&DobotLinkConfig::reconnect_backoff_min_s>(
+        "reconnect_backoff_min_s", 0.1, dr::kReconnectBackoffMin_s, "s", "first reconnect delay"),
+    real<&DobotLinkConfig::reconnect_backoff_max_s>("reconnect_backoff_max_s", 2.0,
+                                                    dr::kReconnectBackoffMax_s, "s",
+                                                    "reconnect delay cap (doubling up to it)"),
+    real<&DobotLinkConfig::enable_load_kg>(
+        "enable_load_kg", -1.0, dr::kEnableLoad_kg, "kg",
+        "EnableRobot(load) when >= 0, else EnableRobot() without a load"),
+};
+constexpr std::string_view kDobotRules[] = {
+    "reconnect_backoff_min_s <= reconnect_backoff_max_s",
+    "servo_every_n_ticks * tick.period_s >= 0.02 s (V3) or 0.004 s (V4)",
+};
+
+using hal::canopen::CanopenConfig;
+namespace cr = hal::canopen::canopen_ranges;
+
+constexpr Param<CanopenConfig> kCanParams[] = {
+    custom<CanopenConfig>("interface", "text", "can0",
+                          "SocketCAN interface; `--link can:IFACE` overrides it"),
+    integer<&CanopenConfig::sync_every_n_ticks>("sync_every_n_ticks", 1, cr::kSyncEveryNTicks, "-",
+                                                "SYNC + RPDO every N ticks"),
+    custom<CanopenConfig>("sync_cob_id", "integer (decimal or 0x..)", "0x080", "SYNC COB-ID"),
+    boolean<&CanopenConfig::sync_counter>("sync_counter", false,
+                                          "send the 1-byte SYNC counter (0x1019 must match)"),
+    integer<&CanopenConfig::rpdo_number>("rpdo_number", 1, cr::kPdoNumber, "-",
+                                         "RPDO of the command (0x1400/0x1600 + n-1)"),
+    integer<&CanopenConfig::tpdo_number>("tpdo_number", 1, cr::kPdoNumber, "-",
+                                         "TPDO of the feedback (0x1800/0x1A00 + n-1)"),
+    custom<CanopenConfig>("rpdo_cob_base", "integer (decimal or 0x..)", "that of rpdo_number",
+                          "RPDO COB-ID = base + node (RPDO1: 0x200)"),
+    custom<CanopenConfig>("tpdo_cob_base", "integer (decimal or 0x..)", "that of tpdo_number",
+                          "TPDO COB-ID = base + node (TPDO1: 0x180)"),
+    boolean<&CanopenConfig::configure_pdos>("configure_pdos", true,
+                                            "write the mappings and COB-IDs by SDO at bring-up"),
+    custom<CanopenConfig>("rpdo", "sequence of object indices", "[0x6040, 0x607A]",
+                          "command mapping; must map 0x6040 and 0x607A"),
+    custom<CanopenConfig>("tpdo", "sequence of object indices", "[0x6041, 0x6064, 0x6077]",
+                          "feedback mapping; must map 0x6041 and 0x6064"),
+    integer<&CanopenConfig::heartbeat_period_ms>("heartbeat_period_ms", 20, cr::kHeartbeatPeriod_ms,
+                                                 "ms", "drive heartbeat producer time (0x1017)"),
+    real<&CanopenConfig::heartbeat_timeout_s>("heartbeat_timeout_s", 0.1, cr::kHeartbeatTimeout_s,
+                                              "s", "a heartbeat older than this is a fault"),
+    real<&CanopenConfig::pdo_timeout_s>("pdo_timeout_s", 0.05, cr::kPdoTimeout_s, "s",
+                                        "a SYNC its TPDO leaves unanswered this long is a fault",
+                                        "max(0.05, 2 SYNC periods)"),
+    real<&CanopenConfig::sdo_timeout_s>("sdo_timeout_s", 0.1, cr::kSdoTimeout_s, "s",
+                                        "per SDO reply"),
+    real<&CanopenConfig::bootup_timeout_s>("bootup_timeout_s", 2.0, cr::kBootupTimeout_s, "s",
+                                           "boot-up after NMT reset communication"),
+    real<&CanopenConfig::enable_timeout_s>("enable_timeout_s", 1.0, cr::kEnableTimeout_s, "s",
+                                           "CiA 402 enable sequence"),
+    custom<CanopenConfig>("joints", "sequence of 6 maps", "nodes 1..6, 2e6 counts/rad",
+                          "{node_id [1, 127], counts_per_rad (|.| in [1, 1e8]; the sign flips "
+                          "the direction), offset_counts (int32), rated_torque_nm [0.001, 1e5]}"),
+};
+constexpr std::string_view kCanRules[] = {
+    "heartbeat_timeout_s >= 1.5 heartbeat_period_ms",
+    "pdo_timeout_s >= 1.5 SYNC periods (sync_every_n_ticks * tick.period_s); the SYNC period "
+    "<= 255 ms",
+    "node ids unique; every COB-ID of the bus unique and within 11 bits",
+};
+
+constexpr Section<GamepadMapping> kGamepadSection{
+    "joystick.gamepad", "the gamepad mapping of the evdev and evemu joysticks (docs/gamepad.md)",
+    kGamepadParams, kGamepadRules};
+constexpr Section<DobotLinkConfig> kDobotSection{
+    "link.dobot", "the Dobot TCP/IP link (`--link tcp:...`, docs/dobot-link.md)", kDobotParams,
+    kDobotRules};
+constexpr Section<CanopenConfig> kCanSection{
+    "link.can", "the CANopen CiA 402 link (`--link can:...`, docs/canopen.md)", kCanParams,
+    kCanRules};
 
 constexpr Param<Cr10Model> kModelParams[] = {
     custom<Cr10Model>(
@@ -511,6 +661,16 @@ std::span<const Section<control::Cr10Model>> model_sections() noexcept {
   return kModelSections;
 }
 
+const Section<hal::GamepadMapping>& gamepad_section() noexcept {
+  return kGamepadSection;
+}
+const Section<hal::DobotLinkConfig>& dobot_section() noexcept {
+  return kDobotSection;
+}
+const Section<hal::canopen::CanopenConfig>& can_section() noexcept {
+  return kCanSection;
+}
+
 namespace {
 template <class Target>
 const Section<Target>& find_section(std::span<const Section<Target>> sections,
@@ -608,6 +768,9 @@ void write_parameter_docs(std::ostream& out) {
   for (const Section<TeleopConfig>& s : teleop_sections()) {
     write_section(out, s);
   }
+  write_section(out, gamepad_section());
+  write_section(out, dobot_section());
+  write_section(out, can_section());
   out << "## The model (cr10_model.yaml)\n\n";
   for (const Section<control::Cr10Model>& s : model_sections()) {
     write_section(out, s);
@@ -619,6 +782,9 @@ void write_changed_parameters(std::ostream& out, const TeleopConfig& config) {
   for (const Section<TeleopConfig>& s : teleop_sections()) {
     write_changed(out, s, config, "  ");
   }
+  write_changed(out, gamepad_section(), config.gamepad, "  ");
+  write_changed(out, dobot_section(), config.dobot, "  ");
+  write_changed(out, can_section(), config.can, "  ");
   for (const Section<control::Cr10Model>& s : model_sections()) {
     write_changed(out, s, config.model, "  ");
   }
@@ -631,6 +797,23 @@ template void read_parameters(const YamlReader&, const Section<TeleopConfig>&, T
 template void read_parameters(const YamlReader&, const Section<control::Cr10Model>&,
                               control::Cr10Model&);
 template void apply_defaults(const Section<TeleopConfig>&, TeleopConfig&);
+// The device and link structs.
+template const Param<hal::GamepadMapping>& param(const Section<hal::GamepadMapping>&,
+                                                 std::string_view);
+template const Param<hal::DobotLinkConfig>& param(const Section<hal::DobotLinkConfig>&,
+                                                  std::string_view);
+template const Param<hal::canopen::CanopenConfig>& param(
+    const Section<hal::canopen::CanopenConfig>&, std::string_view);
+template void read_parameters(const YamlReader&, const Section<hal::GamepadMapping>&,
+                              hal::GamepadMapping&);
+template void read_parameters(const YamlReader&, const Section<hal::DobotLinkConfig>&,
+                              hal::DobotLinkConfig&);
+template void read_parameters(const YamlReader&, const Section<hal::canopen::CanopenConfig>&,
+                              hal::canopen::CanopenConfig&);
+template void apply_defaults(const Section<hal::GamepadMapping>&, hal::GamepadMapping&);
+template void apply_defaults(const Section<hal::DobotLinkConfig>&, hal::DobotLinkConfig&);
+template void apply_defaults(const Section<hal::canopen::CanopenConfig>&,
+                             hal::canopen::CanopenConfig&);
 template void apply_defaults(const Section<control::Cr10Model>&, control::Cr10Model&);
 
 }  // namespace cr10::config

@@ -188,21 +188,25 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     read_parameters(*j, teleop_section("joystick"), c);
     j->finish();
   }
+  std::optional<YamlReader> dobot;
+  std::optional<YamlReader> can;
   if (auto l = root.optional_map("link")) {
     // dobot: read by load_dobot_link_config (dobot_config.hpp); can: by the CANopen loader
-    // (can_config.hpp), both below.
+    // (can_config.hpp), both below, once the tick period is known valid.
     read_parameters(*l, teleop_section("link"), c);
+    dobot = l->optional_map("dobot");
+    can = l->optional_map("can");
     l->finish();
-    c.link = l->node();
   }
   root.finish();
   if (const char* e = k.validate(); e != nullptr) {
     root.fail_validation(e);
   }
-  // Every robot-link section is checked now, whichever --link the run uses: an error in
-  // link.dobot must not wait for the day the robot is connected.
-  (void)load_dobot_link_config(c.link, c.source, k.period_s);
-  (void)load_can_config_from_link(c.link, c.source, k.period_s);
+  // Every robot-link section is read and checked now, whichever --link the run uses: an error
+  // in link.dobot must not wait for the day the robot is connected.
+  c.dobot = dobot ? load_dobot_link_config(*dobot, k.period_s, c.dobot_servo_automatic)
+                  : default_dobot_link_config(k.period_s);
+  c.can = can ? load_can_config(*can, k.period_s) : default_can_config(k.period_s);
   return c;
 }
 
@@ -218,6 +222,8 @@ TeleopConfig default_teleop_config() {
     apply_defaults(s, c);
   }
   c.core.speed_max_mps = std::min(c.core.speed_max_mps, c.model.tcp_speed_max_mps);
+  c.dobot = default_dobot_link_config(c.core.period_s);
+  c.can = default_can_config(c.core.period_s);
   return c;
 }
 

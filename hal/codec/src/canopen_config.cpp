@@ -47,7 +47,7 @@ bool validate(const CanopenConfig& cfg, std::string& error) {
     error = key + ": " + why;
     return false;
   };
-  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  namespace r = canopen_ranges;
   if (cfg.interface.empty() || cfg.interface.size() >= 16) {
     return bad("interface", "must be 1..15 characters (an interface name)");
   }
@@ -55,27 +55,26 @@ bool validate(const CanopenConfig& cfg, std::string& error) {
   for (std::size_t j = 0; j < cfg.joints.size(); ++j) {
     const JointDrive& d = cfg.joints[j];
     const std::string key = "joints[" + std::to_string(j) + "]";
-    if (d.node_id < 1 || d.node_id > kMaxNodeId) {
+    if (!in_range(d.node_id, r::kNodeId)) {
       return bad(key + ".node_id", std::to_string(d.node_id) + " not in [1, 127]");
     }
     if (!nodes.insert(d.node_id).second) {
       return bad(key + ".node_id", std::to_string(d.node_id) + " is used by another joint");
     }
-    if (!std::isfinite(d.counts_per_rad) || std::abs(d.counts_per_rad) < 1.0 ||
-        std::abs(d.counts_per_rad) > 1e8) {
+    if (!in_range(d.counts_per_rad, r::kCountsPerRad) || std::abs(d.counts_per_rad) < 1.0) {
       return bad(key + ".counts_per_rad", "|value| must be in [1, 1e8]");
     }
-    if (std::abs(d.offset_counts) > std::numeric_limits<std::int32_t>::max()) {
+    if (!in_range(static_cast<double>(d.offset_counts), r::kOffsetCounts)) {
       return bad(key + ".offset_counts", "outside the int32 range");
     }
-    if (!in(d.rated_torque_nm, 1e-3, 1e5)) {
+    if (!in_range(d.rated_torque_nm, r::kRatedTorque_nm)) {
       return bad(key + ".rated_torque_nm", "not in [0.001, 1e5] N·m");
     }
   }
-  if (cfg.rpdo_number < 1 || cfg.rpdo_number > 4) {
+  if (!in_range(cfg.rpdo_number, r::kPdoNumber)) {
     return bad("rpdo_number", std::to_string(cfg.rpdo_number) + " not in [1, 4]");
   }
-  if (cfg.tpdo_number < 1 || cfg.tpdo_number > 4) {
+  if (!in_range(cfg.tpdo_number, r::kPdoNumber)) {
     return bad("tpdo_number", std::to_string(cfg.tpdo_number) + " not in [1, 4]");
   }
   // Every COB-ID the bus uses, with who uses it, must be unique and fit 11 bits.
@@ -115,34 +114,35 @@ bool validate(const CanopenConfig& cfg, std::string& error) {
   if (!cfg.tpdo.maps(kObjStatusword) || !cfg.tpdo.maps(kObjPositionActual)) {
     return bad("tpdo", "must map 0x6041 (statusword) and 0x6064 (position actual value)");
   }
-  if (cfg.sync_every_n_ticks < 1 || cfg.sync_every_n_ticks > 10) {
+  if (!in_range(cfg.sync_every_n_ticks, r::kSyncEveryNTicks)) {
     return bad("sync_every_n_ticks", std::to_string(cfg.sync_every_n_ticks) + " not in [1, 10]");
   }
-  if (!in(cfg.tick_period_s, 0.001, 0.05)) {
+  if (!in_range(cfg.tick_period_s, r::kTickPeriod_s)) {
     return bad("tick_period_s", std::to_string(cfg.tick_period_s) + " s not in [0.001, 0.05]");
   }
   const double sync_s = sync_period_s(cfg);
   if (sync_s > 0.255 + 1e-12) {
     return bad("sync_every_n_ticks", "the SYNC period exceeds 255 ms (0x60C2 sub1 is a u8 in ms)");
   }
-  if (cfg.heartbeat_period_ms < 5 || cfg.heartbeat_period_ms > 1000) {
+  if (!in_range(cfg.heartbeat_period_ms, r::kHeartbeatPeriod_ms)) {
     return bad("heartbeat_period_ms",
                std::to_string(cfg.heartbeat_period_ms) + " not in [5, 1000]");
   }
-  if (!in(cfg.heartbeat_timeout_s, 1.5e-3 * cfg.heartbeat_period_ms, 5.0)) {
+  if (!in_range(cfg.heartbeat_timeout_s, r::kHeartbeatTimeout_s) ||
+      cfg.heartbeat_timeout_s < 1.5e-3 * cfg.heartbeat_period_ms) {
     return bad("heartbeat_timeout_s",
                "must be in [1.5 * heartbeat_period_ms, 5 s] (a heartbeat can be late)");
   }
-  if (!in(cfg.pdo_timeout_s, 1.5 * sync_s, 5.0)) {
+  if (!in_range(cfg.pdo_timeout_s, r::kPdoTimeout_s) || cfg.pdo_timeout_s < 1.5 * sync_s) {
     return bad("pdo_timeout_s", "must be in [1.5 SYNC periods, 5 s]");
   }
-  if (!in(cfg.sdo_timeout_s, 1e-3, 5.0)) {
+  if (!in_range(cfg.sdo_timeout_s, r::kSdoTimeout_s)) {
     return bad("sdo_timeout_s", "not in [0.001, 5] s");
   }
-  if (!in(cfg.bootup_timeout_s, 0.01, 30.0)) {
+  if (!in_range(cfg.bootup_timeout_s, r::kBootupTimeout_s)) {
     return bad("bootup_timeout_s", "not in [0.01, 30] s");
   }
-  if (!in(cfg.enable_timeout_s, 0.01, 30.0)) {
+  if (!in_range(cfg.enable_timeout_s, r::kEnableTimeout_s)) {
     return bad("enable_timeout_s", "not in [0.01, 30] s");
   }
   return true;

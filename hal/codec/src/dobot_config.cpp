@@ -23,10 +23,8 @@ bool validate(const DobotLinkConfig& cfg, std::string& error) {
     std::snprintf(buf, sizeof buf, "%g", v);
     return std::string(buf);
   };
-  auto in = [](double v, DobotFieldRange range) {
-    return std::isfinite(v) && v >= range.min && v <= range.max;
-  };
-  auto out_of = [&num](double v, DobotFieldRange range, const char* unit) {
+  auto in = [](double v, FieldRange range) { return in_range(v, range); };
+  auto out_of = [&num](double v, FieldRange range, const char* unit) {
     return num(v) + unit + " not in [" + num(range.min) + ", " + num(range.max) + "]" + unit;
   };
   if (cfg.host.empty()) {

@@ -6,7 +6,13 @@
 namespace cr10::hal {
 namespace {
 
-constexpr float kMaxDeadzone = 0.9F;
+constexpr auto kMaxDeadzone = static_cast<float>(gamepad_ranges::kDeadzone.max);
+
+// A float field against its declared range, compared in float: the loader stores the file's
+// number as a float, and a bound such as 0.06 must admit 0.06F.
+[[nodiscard]] bool in_float_range(float v, FieldRange r) noexcept {
+  return std::isfinite(v) && v >= static_cast<float>(r.min) && v <= static_cast<float>(r.max);
+}
 
 [[nodiscard]] bool valid_axis_code(int code) noexcept {
   return code >= 0 && code < static_cast<int>(kAbsAxisCount);
@@ -175,7 +181,7 @@ const char* validate_mapping(const GamepadMapping& m) noexcept {
   if (m.axis_vx == m.axis_vy) {
     return "axis_vy: must differ from axis_vx";
   }
-  if (!std::isfinite(m.deadzone) || m.deadzone < 0.0F || m.deadzone > kMaxDeadzone) {
+  if (!in_float_range(m.deadzone, gamepad_ranges::kDeadzone)) {
     return "deadzone: must be in [0, 0.9]";
   }
   if (!valid_key_code(m.button_deadman)) {
@@ -193,11 +199,13 @@ const char* validate_mapping(const GamepadMapping& m) noexcept {
   if (m.trigger_deadman == m.axis_vx || m.trigger_deadman == m.axis_vy) {
     return "trigger_deadman: must differ from the stick axes";
   }
-  if (!std::isfinite(m.trigger_threshold) || m.trigger_threshold <= kTriggerReleaseHysteresis ||
-      m.trigger_threshold >= 1.0F) {
-    return "trigger_threshold: must be in (0.05, 1)";
+  static_assert(
+      gamepad_ranges::kTriggerThreshold.min > static_cast<double>(kTriggerReleaseHysteresis),
+      "a trigger deadman must be able to release");
+  if (!in_float_range(m.trigger_threshold, gamepad_ranges::kTriggerThreshold)) {
+    return "trigger_threshold: must be in [0.06, 0.99]";
   }
-  if (!std::isfinite(m.hat_speed) || m.hat_speed < 0.0F || m.hat_speed > 1.0F) {
+  if (!in_float_range(m.hat_speed, gamepad_ranges::kHatSpeed)) {
     return "hat_speed: must be in [0, 1]";
   }
   if (m.button_deadman == -1 && m.trigger_deadman == -1) {

@@ -1,6 +1,7 @@
 // The `link.can` configuration section: defaults, every key, and errors with the key path.
 #include <catch2/catch.hpp>
 
+#include <optional>
 #include <string>
 
 #include "config/can_config.hpp"
@@ -14,7 +15,10 @@ namespace {
 
 co::CanopenConfig load(const std::string& yaml, double period_s = 0.008) {
   const YamlReader root = YamlReader::from_string(yaml, "test.yaml");
-  return cr10::config::load_can_config_from_link(root.node()["link"], "test.yaml", period_s);
+  const std::optional<YamlReader> link = root.optional_map("link");
+  const std::optional<YamlReader> can = link ? link->optional_map("can") : std::nullopt;
+  return can ? cr10::config::load_can_config(*can, period_s)
+             : cr10::config::default_can_config(period_s);
 }
 
 std::string error_of(const std::string& yaml) {
@@ -127,11 +131,12 @@ TEST_CASE("link.can errors name the key path", "[config][can]") {
   }
 }
 
-TEST_CASE("the teleop configuration keeps link.can for the loader", "[config][can]") {
+TEST_CASE("the teleop configuration holds link.can as loaded", "[config][can]") {
   const cr10::config::TeleopConfig t = cr10::config::load_teleop_config_text(
       "link:\n  can:\n    interface: vcan0\n", "inline.yaml", ".");
-  const co::CanopenConfig c =
-      cr10::config::load_can_config_from_link(t.link, t.source, t.core.period_s);
-  CHECK(c.interface == "vcan0");
-  CHECK(c.tick_period_s == t.core.period_s);
+  CHECK(t.can.interface == "vcan0");
+  CHECK(t.can.tick_period_s == t.core.period_s);
+  const cr10::config::TeleopConfig d = cr10::config::default_teleop_config();
+  CHECK(d.can.interface == "can0");
+  CHECK(d.can.tick_period_s == d.core.period_s);
 }

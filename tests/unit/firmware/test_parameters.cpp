@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -16,6 +17,9 @@
 #include "config/parameters.hpp"
 #include "config/teleop_config.hpp"
 #include "control/cr10_model.hpp"
+#include "hal_codec/canopen_config.hpp"
+#include "hal_codec/dobot_config.hpp"
+#include "hal_codec/gamepad_decoder.hpp"
 #include "test_files.hpp"
 
 namespace {
@@ -351,4 +355,134 @@ TEST_CASE("write_changed_parameters lists only the values away from the defaults
         "  tick.period_s = 0.004 s (default 0.008, range [0.001, 0.05])\n"
         "  shaping.mode = path (default humanized, range direct, paper, humanized, path)\n"
         "  workspace.margin_m = 0.05 m (default 0.02, range [0, 0.5])\n");
+}
+
+namespace {
+
+// The device and link sections (joystick.gamepad, link.dobot, link.can): their structs live
+// with the codecs, which declare the ranges once for their own validate(). The table must agree
+// with the struct's defaults, with what default_teleop_config() holds, with the loader (the
+// value just outside each endpoint is refused with the table's range) and with validate() (the
+// endpoint accepted, with the partners its rules between keys need; the value just outside
+// refused).
+template <class Target>
+using Partners = std::map<std::string, std::function<void(Target&)>>;
+
+template <class Target, class Valid>
+int check_device_section(const Section<Target>& s, const Target& loaded_default,
+                         const Partners<Target>& partners, Valid&& valid) {
+  check_values(s, Target{}, {}, "struct");
+  check_values(s, loaded_default, {}, "default_teleop_config");
+  int endpoints = 0;
+  for (const Param<Target>& p : s.params) {
+    if (p.type == ParamType::kCustom) {
+      continue;
+    }
+    const std::string key = full_key(s.path, p.key);
+    // Every key loads at its default.
+    std::string def = cr10::config::format_number(p.def[0]);
+    if (p.type == ParamType::kBool) {
+      def = p.def[0] != 0.0 ? "true" : "false";
+    } else if (p.type == ParamType::kChoice) {
+      def = std::string(p.choices[static_cast<std::size_t>(p.def[0])]);
+    }
+    INFO(key << ": " << def);
+    CHECK(load_error(yaml_for(s.path, p.key, def)) == "(no error)");
+    if (!ranged(p.type)) {
+      continue;
+    }
+    for (const auto& [end, value, direction] :
+         {std::tuple{"min", p.range.min, -1.0}, std::tuple{"max", p.range.max, 1.0}}) {
+      INFO(key << " at its " << end << " " << value);
+      double outside = just_outside(p.type, value, direction);
+      CHECK_THAT(load_error(yaml_for(s.path, p.key, cr10::config::format_number(outside))),
+                 Catch::Matchers::Contains(key + ": " + cr10::config::format_number(outside) +
+                                           " is out of range [" +
+                                           cr10::config::format_number(p.range.min) + ", " +
+                                           cr10::config::format_number(p.range.max) + "]"));
+      Target good = loaded_default;
+      if (const auto it = partners.find(key + "@" + end); it != partners.end()) {
+        it->second(good);
+      }
+      p.set(good, 0, value);
+      CHECK(valid(good));
+      Target bad = loaded_default;
+      if (const auto it = partners.find(key + "@" + end); it != partners.end()) {
+        it->second(bad);
+      }
+      p.set(bad, 0, outside);
+      if (p.get(bad, 0) == value) {  // a float field: the next float beyond the endpoint
+        outside = static_cast<double>(
+            std::nextafter(static_cast<float>(value), static_cast<float>(direction) * HUGE_VALF));
+        p.set(bad, 0, outside);
+      }
+      CHECK_FALSE(valid(bad));
+      ++endpoints;
+    }
+  }
+  return endpoints;
+}
+
+}  // namespace
+
+TEST_CASE("the gamepad and link tables agree with their structs and the loader and validate()",
+          "[config][parameters]") {
+  namespace co = cr10::hal::canopen;
+  const TeleopConfig d = cr10::config::default_teleop_config();
+  int endpoints = check_device_section(
+      cr10::config::gamepad_section(), d.gamepad, Partners<cr10::hal::GamepadMapping>{},
+      [](const cr10::hal::GamepadMapping& m) { return cr10::hal::validate_mapping(m) == nullptr; });
+  const Partners<cr10::hal::DobotLinkConfig> dobot_partners = {
+      // motion_port is the V3 dialect's (V3 also needs ServoJ t >= 0.02 s: 3 ticks of 8 ms).
+      {"link.dobot.motion_port@min",
+       [](cr10::hal::DobotLinkConfig& c) {
+         c.dialect = cr10::hal::DobotLinkConfig::kV3;
+         c.servo_every_n_ticks = 3;
+       }},
+      {"link.dobot.motion_port@max",
+       [](cr10::hal::DobotLinkConfig& c) {
+         c.dialect = cr10::hal::DobotLinkConfig::kV3;
+         c.servo_every_n_ticks = 3;
+       }},
+      {"link.dobot.reconnect_backoff_min_s@max",
+       [](cr10::hal::DobotLinkConfig& c) { c.reconnect_backoff_max_s = 600.0; }},
+      {"link.dobot.reconnect_backoff_max_s@min",
+       [](cr10::hal::DobotLinkConfig& c) { c.reconnect_backoff_min_s = 0.001; }},
+  };
+  endpoints += check_device_section(cr10::config::dobot_section(), d.dobot, dobot_partners,
+                                    [](const cr10::hal::DobotLinkConfig& c) {
+                                      std::string e;
+                                      return cr10::hal::validate(c, e);
+                                    });
+  const Partners<co::CanopenConfig> can_partners = {
+      {"link.can.heartbeat_timeout_s@min", [](co::CanopenConfig& c) { c.heartbeat_period_ms = 5; }},
+      {"link.can.heartbeat_period_ms@max",
+       [](co::CanopenConfig& c) { c.heartbeat_timeout_s = 1.5; }},
+      {"link.can.pdo_timeout_s@min", [](co::CanopenConfig& c) { c.tick_period_s = 0.001; }},
+      {"link.can.sync_every_n_ticks@max", [](co::CanopenConfig& c) { c.pdo_timeout_s = 0.2; }},
+  };
+  endpoints += check_device_section(cr10::config::can_section(), d.can, can_partners,
+                                    [](const co::CanopenConfig& c) {
+                                      std::string e;
+                                      return co::validate(c, e);
+                                    });
+  CHECK(endpoints > 30);
+  // The enums behind the choices, in the tables' order.
+  const auto& shape = cr10::config::param(cr10::config::gamepad_section(), "deadzone_shape");
+  cr10::hal::GamepadMapping m;
+  shape.set(m, 0, 1.0);
+  CHECK(m.deadzone_shape == cr10::hal::DeadzoneShape::kPerAxis);
+  const auto& dialect = cr10::config::param(cr10::config::dobot_section(), "dialect");
+  cr10::hal::DobotLinkConfig c;
+  dialect.set(c, 0, 0.0);
+  CHECK(c.dialect == cr10::hal::DobotLinkConfig::kV3);
+  // --check lists a changed link value too.
+  const TeleopConfig changed = cr10::config::load_teleop_config_text(
+      "link: {can: {heartbeat_period_ms: 10}}\njoystick: {gamepad: {deadzone: 0.2}}\n", "t.yaml",
+      kConfigDir);
+  std::ostringstream out;
+  cr10::config::write_changed_parameters(out, changed);
+  CHECK(out.str() ==
+        "  joystick.gamepad.deadzone = 0.2 (default 0.1, range [0, 0.9])\n"
+        "  link.can.heartbeat_period_ms = 10 ms (default 20, range [5, 1000])\n");
 }

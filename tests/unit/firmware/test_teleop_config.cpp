@@ -171,12 +171,21 @@ TEST_CASE("link sections are checked at load with file and line whatever link is
 
 TEST_CASE("the automatic ServoJ period sends every 2 ticks on V4 at a 2 ms tick", "[config]") {
   // V4 needs ServoJ t >= 4 ms: one tick of 2 ms is too short, so the automatic choice is 2.
-  const cr10::hal::DobotLinkConfig v4 =
-      cr10::config::load_dobot_link_config(YAML::Node(), "t.yaml", 0.002);
+  const cr10::hal::DobotLinkConfig v4 = cr10::config::default_dobot_link_config(0.002);
   CHECK(v4.servo_every_n_ticks == 2);
   const YamlReader v3 = YamlReader::from_string("link: {dobot: {dialect: v3}}\n", "t.yaml");
-  CHECK(cr10::config::load_dobot_link_config(v3.node()["link"], "t.yaml", 0.002)
+  bool automatic = false;
+  CHECK(cr10::config::load_dobot_link_config(v3.map("link").map("dobot"), 0.002, automatic)
             .servo_every_n_ticks == 10);
+  CHECK(automatic);
+  // The whole file at a 2 ms tick: TeleopConfig holds the link's section resolved for it.
+  const cr10::config::TeleopConfig t = cr10::config::load_teleop_config_text(
+      "tick: {period_s: 0.002, input_timeout_s: 0.1, feedback_timeout_s: 0.05}\n"
+      "link: {dobot: {dialect: v3}}\n",
+      "t.yaml", ".");
+  CHECK(t.dobot.servo_every_n_ticks == 10);
+  CHECK(t.dobot.tick_period_s == 0.002);
+  CHECK(t.dobot_servo_automatic);
   CHECK(error_of("tick: {period_s: 0.002, input_timeout_s: 0.1, feedback_timeout_s: 0.05}\n") ==
         "(no error)");
 }

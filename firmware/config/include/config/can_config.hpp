@@ -1,7 +1,8 @@
 #pragma once
 // The CANopen robot-link section of the configuration (`link.can`), read into
 // hal::canopen::CanopenConfig (docs/canopen.md). Every key is optional; defaults as in
-// CanopenConfig. Integers that are identifiers may be written in hex ("0x200").
+// CanopenConfig; keys, ranges and defaults are the table `link.can` (config/parameters.hpp,
+// docs/configuration.md). Integers that are identifiers may be written in hex ("0x200").
 //
 //   link:
 //     can:
@@ -41,10 +42,8 @@ namespace cr10::config {
 [[nodiscard]] hal::canopen::CanopenConfig load_can_config(const YamlReader& section,
                                                           double tick_period_s);
 
-//! Reads `link.can` from the raw `link:` node of TeleopConfig (null or without `can`: the
-//! defaults). `source` names the file in messages.
-[[nodiscard]] hal::canopen::CanopenConfig load_can_config_from_link(const YAML::Node& link,
-                                                                    const std::string& source,
-                                                                    double tick_period_s);
+//! The link's defaults for a tick of `tick_period_s` [s] (no `link.can` in the file): the PDO
+//! timeout is 0.05 s, or two SYNC periods when that is longer.
+[[nodiscard]] hal::canopen::CanopenConfig default_can_config(double tick_period_s);
 
 }  // namespace cr10::config

@@ -1,6 +1,7 @@
 #pragma once
 // The Dobot TCP/IP link section of the configuration (`link.dobot`), read into
-// hal::DobotLinkConfig. Every key is optional; the defaults are DobotLinkConfig's.
+// hal::DobotLinkConfig. Every key is optional; the defaults are DobotLinkConfig's, and the keys,
+// ranges and defaults are the table `link.dobot` (config/parameters.hpp, docs/configuration.md).
 //
 //   link:
 //     dobot:
@@ -19,8 +20,9 @@
 //       reconnect_backoff_max_s: 2.0
 //       enable_load_kg: -1       # >= 0: EnableRobot(load)
 //
-// load_teleop_config() reads this section at load whichever link the run uses, so its errors
-// (file:line: link.dobot.KEY: reason) come before anything runs.
+// load_teleop_config() reads this section at load whichever link the run uses (into
+// TeleopConfig::dobot), so its errors (file:line: link.dobot.KEY: reason) come before anything
+// runs.
 //
 // Configuration time only: allocates and throws ConfigError with the key path.
 #include "config/yaml_reader.hpp"
@@ -28,11 +30,13 @@
 
 namespace cr10::config {
 
-//! Reads `link.dobot` (may be a null node: defaults) for a tick of `tick_period_s` [s].
-//! servo_every_n_ticks = 0 picks the smallest N the dialect accepts.
-[[nodiscard]] hal::DobotLinkConfig load_dobot_link_config(const YAML::Node& link_section,
-                                                          const std::string& source,
-                                                          double tick_period_s);
+//! Reads the map `link.dobot` for a tick of `tick_period_s` [s] and validates it.
+//! servo_every_n_ticks = 0 (or absent) picks the smallest N the dialect accepts: `automatic`
+//! says so (a --link spec that changes the dialect applies the rule again).
+[[nodiscard]] hal::DobotLinkConfig load_dobot_link_config(const YamlReader& section,
+                                                          double tick_period_s, bool& automatic);
+//! The link's defaults for a tick of `tick_period_s` [s] (no `link.dobot` in the file).
+[[nodiscard]] hal::DobotLinkConfig default_dobot_link_config(double tick_period_s);
 
 //! Applies the automatic servo_every_n_ticks rule after the dialect is known (the --link spec
 //! may change it): V3 needs ServoJ t >= 0.02 s.

@@ -20,12 +20,14 @@
 // Ranges are closed intervals [min, max]; a vector's range applies to each element.
 // Configuration time only: nothing here is for the tick.
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <iosfwd>
 #include <span>
 #include <string_view>
+#include <system_error>
 #include <type_traits>
 
 #include "config/yaml_reader.hpp"
@@ -33,6 +35,13 @@
 namespace cr10::control {
 struct Cr10Model;
 }  // namespace cr10::control
+namespace cr10::hal {
+struct GamepadMapping;
+struct DobotLinkConfig;
+namespace canopen {
+struct CanopenConfig;
+}  // namespace canopen
+}  // namespace cr10::hal
 
 namespace cr10::config {
 
@@ -89,6 +98,13 @@ struct Section {
 //! Sections of the `model:` map (config/cr10_model.yaml, or inline): `model`, `model.limits`.
 [[nodiscard]] std::span<const Section<control::Cr10Model>> model_sections() noexcept;
 
+//! The sections whose values live in the device and link structs of hal_codec (their ranges
+//! are those structs' own, declared once beside them): `joystick.gamepad`, `link.dobot`,
+//! `link.can`. TeleopConfig holds the loaded values (gamepad, dobot, can).
+[[nodiscard]] const Section<hal::GamepadMapping>& gamepad_section() noexcept;
+[[nodiscard]] const Section<hal::DobotLinkConfig>& dobot_section() noexcept;
+[[nodiscard]] const Section<hal::canopen::CanopenConfig>& can_section() noexcept;
+
 //! The section at `path`. Throws std::logic_error if there is none (a programming error).
 [[nodiscard]] const Section<TeleopConfig>& teleop_section(std::string_view path);
 [[nodiscard]] const Section<control::Cr10Model>& model_section(std::string_view path);
@@ -141,7 +157,18 @@ constexpr auto& member(Object& obj) noexcept {
 
 template <class V>
 double to_number(const V& v, int i) noexcept {
-  if constexpr (std::is_enum_v<V>) {
+  if constexpr (std::is_same_v<V, float>) {
+    // The float's shortest decimal form read as a double: a field stored as 0.1F reads 0.1,
+    // the number the file and the table wrote, not 0.100000001.
+    (void)i;
+    char buf[32];
+    const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+    double d = static_cast<double>(v);
+    if (ec == std::errc{}) {
+      (void)std::from_chars(buf, end, d);
+    }
+    return d;
+  } else if constexpr (std::is_enum_v<V>) {
     return static_cast<double>(static_cast<std::underlying_type_t<V>>(v));
   } else if constexpr (std::is_arithmetic_v<V>) {
     (void)i;

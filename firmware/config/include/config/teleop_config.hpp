@@ -36,6 +36,8 @@
 #include "config/yaml_reader.hpp"
 #include "control/cr10_model.hpp"
 #include "firmware/control_core.hpp"
+#include "hal_codec/canopen_config.hpp"
+#include "hal_codec/dobot_config.hpp"
 #include "hal_codec/gamepad_decoder.hpp"
 
 namespace cr10::config {
@@ -57,7 +59,11 @@ struct TeleopConfig {
   SimSettings sim;
   hal::GamepadMapping gamepad{};  //!< `joystick.gamepad` (gamepad_config.hpp)
   bool joystick_grab = false;     //!< `joystick.grab`: exclusive access to the pad
-  YAML::Node link;                //!< raw `link:` section, validated (may be null)
+  //! `link.dobot` (dobot_config.hpp), validated for tick.period_s; `--link tcp:...` may change
+  //! its host and dialect (then the automatic servo_every_n_ticks rule applies again).
+  hal::DobotLinkConfig dobot{};
+  bool dobot_servo_automatic = true;  //!< link.dobot.servo_every_n_ticks was 0 or absent
+  hal::canopen::CanopenConfig can{};  //!< `link.can` (can_config.hpp), validated for the tick
 };
 
 //! The built-in defaults: the tables' (parameters.hpp), as config/cr10_teleop.yaml writes them.

@@ -32,6 +32,8 @@
 #include <yaml-cpp/yaml.h>
 #include <Eigen/Core>
 
+#include "hal_codec/field_range.hpp"
+
 namespace cr10::config {
 
 //! A configuration error; what() names the source, the key path and the reason.
@@ -40,11 +42,9 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-//! Closed interval [min, max] a number must lie in.
-struct Range {
-  double min;  //!< smallest allowed value
-  double max;  //!< largest allowed value
-};
+//! Closed interval [min, max] a number must lie in: the codecs' FieldRange, so that a range a
+//! struct declares beside itself (hal_codec) is read with as it is.
+using Range = hal::FieldRange;
 
 //! A YAML node with its key path; see the file comment. Copies share the set of keys asked for.
 class YamlReader {

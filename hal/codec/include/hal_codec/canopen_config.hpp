@@ -11,6 +11,7 @@
 
 #include "hal/types.hpp"
 #include "hal_codec/canopen.hpp"
+#include "hal_codec/field_range.hpp"
 
 namespace cr10::hal::canopen {
 
@@ -55,6 +56,26 @@ struct CanopenConfig {
   //! The default feedback mapping {0x6041 statusword, 0x6064 position, 0x6077 torque} (64 bits).
   static PdoMapping default_tpdo() noexcept;
 };
+
+//! The ranges of CanopenConfig's numeric fields, declared once: validate() checks them and the
+//! configuration loader (section link.can) reads with them. The rules between fields (the
+//! heartbeat and PDO timeouts against their periods, unique node ids and COB-IDs) are
+//! validate()'s.
+namespace canopen_ranges {
+inline constexpr FieldRange kNodeId{1.0, 127.0};
+inline constexpr FieldRange kCountsPerRad{-1e8, 1e8};  // and |value| >= 1 (a rule)
+inline constexpr FieldRange kOffsetCounts{-2147483647.0, 2147483647.0};  // int32
+inline constexpr FieldRange kRatedTorque_nm{1e-3, 1e5};
+inline constexpr FieldRange kPdoNumber{1.0, 4.0};
+inline constexpr FieldRange kSyncEveryNTicks{1.0, 10.0};
+inline constexpr FieldRange kTickPeriod_s{0.001, 0.05};
+inline constexpr FieldRange kHeartbeatPeriod_ms{5.0, 1000.0};
+inline constexpr FieldRange kHeartbeatTimeout_s{0.0075, 5.0};  // and >= 1.5 heartbeat periods
+inline constexpr FieldRange kPdoTimeout_s{0.0015, 5.0};        // and >= 1.5 SYNC periods
+inline constexpr FieldRange kSdoTimeout_s{0.001, 5.0};
+inline constexpr FieldRange kBootupTimeout_s{0.01, 30.0};
+inline constexpr FieldRange kEnableTimeout_s{0.01, 30.0};
+}  // namespace canopen_ranges
 
 //! Checks ranges, unique node ids, COB-IDs within 11 bits and not colliding with each other or
 //! with NMT/SYNC/EMCY/SDO/heartbeat, and that the mappings carry the objects the link needs.

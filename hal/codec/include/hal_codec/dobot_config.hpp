@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "hal_codec/dobot_command.hpp"
+#include "hal_codec/field_range.hpp"
 
 namespace cr10::hal {
 
@@ -26,7 +27,7 @@ struct DobotLinkConfig {
   double servo_gain = 500.0;       //!< ServoJ `gain`, [200, 1000]
   double servo_lookahead = 50.0;   //!< ServoJ `lookahead_time` (V3) / `aheadtime` (V4), [20, 100]
   double connect_timeout_s = 2.0;  //!< per-socket connect timeout [s], (0, 60]
-  //! Per dashboard request reply timeout [s], (0, 60]; also how long activate() waits for a
+  //! Per dashboard request reply timeout [s], (0, 60]; also how long an activation waits for a
   //! feedback frame before it reconnects a silent connection. Feedback age is the core's
   //! feedback_timeout_s alone.
   double command_timeout_s = 1.0;
@@ -39,29 +40,23 @@ struct DobotLinkConfig {
   double enable_load_kg = -1.0;          //!< EnableRobot(load) if >= 0, else EnableRobot() [kg]
 };
 
-//! The closed range of one numeric field of DobotLinkConfig.
-struct DobotFieldRange {
-  double min;
-  double max;
-};
-
 //! The ranges of DobotLinkConfig's numeric fields, declared once: validate() checks them and the
 //! configuration loader (section link.dobot) reads with them.
 namespace dobot_ranges {
-inline constexpr DobotFieldRange kPort{1.0, 65535.0};
-inline constexpr DobotFieldRange kServoEveryNTicks{1.0, 100.0};
-inline constexpr DobotFieldRange kTickPeriod_s{0.001, 0.05};
-inline constexpr DobotFieldRange kServoGain{200.0, 1000.0};     // ServoJ gain (interface guides)
-inline constexpr DobotFieldRange kServoLookahead{20.0, 100.0};  // lookahead_time / aheadtime
-inline constexpr DobotFieldRange kConnectTimeout_s{0.01, 60.0};
-inline constexpr DobotFieldRange kCommandTimeout_s{0.01, 60.0};
-inline constexpr DobotFieldRange kServoAckTimeout_s{0.01, 5.0};
-inline constexpr DobotFieldRange kEnableTimeout_s{0.01, 120.0};
-inline constexpr DobotFieldRange kReconnectBackoffMin_s{0.001, 60.0};
-inline constexpr DobotFieldRange kReconnectBackoffMax_s{0.001, 600.0};
-inline constexpr DobotFieldRange kIoPollInterval_s{1e-4, 0.01};
+inline constexpr FieldRange kPort{1.0, 65535.0};
+inline constexpr FieldRange kServoEveryNTicks{1.0, 100.0};
+inline constexpr FieldRange kTickPeriod_s{0.001, 0.05};
+inline constexpr FieldRange kServoGain{200.0, 1000.0};     // ServoJ gain (interface guides)
+inline constexpr FieldRange kServoLookahead{20.0, 100.0};  // lookahead_time / aheadtime
+inline constexpr FieldRange kConnectTimeout_s{0.01, 60.0};
+inline constexpr FieldRange kCommandTimeout_s{0.01, 60.0};
+inline constexpr FieldRange kServoAckTimeout_s{0.01, 5.0};
+inline constexpr FieldRange kEnableTimeout_s{0.01, 120.0};
+inline constexpr FieldRange kReconnectBackoffMin_s{0.001, 60.0};
+inline constexpr FieldRange kReconnectBackoffMax_s{0.001, 600.0};
+inline constexpr FieldRange kIoPollInterval_s{1e-4, 0.01};
 //! EnableRobot(load): the CR10 carries 10 kg; below 0 means EnableRobot() without a load.
-inline constexpr DobotFieldRange kEnableLoad_kg{-1.0, 20.0};
+inline constexpr FieldRange kEnableLoad_kg{-1.0, 20.0};
 }  // namespace dobot_ranges
 
 //! Checks every field's range (dobot_ranges) and the rules between fields (backoff min <= max,

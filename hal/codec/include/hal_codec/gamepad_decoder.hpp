@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "hal/types.hpp"
+#include "hal_codec/field_range.hpp"
 
 namespace cr10::hal {
 
@@ -59,7 +60,8 @@ struct GamepadMapping {
   int button_mode_cycle = BTN_SELECT;  //!< key for the mode-cycle button (Back / Select / Share)
   int button_stop = BTN_EAST;          //!< key for the stop button (B on Xbox, circle on PS)
   int trigger_deadman = -1;  //!< analog axis that also holds the deadman (ABS_RZ, ABS_GAS, ...)
-  float trigger_threshold = 0.5F;  //!< trigger press in (0, 1) above which the deadman is held
+  float trigger_threshold =
+      0.5F;                    //!< trigger press in [0.06, 0.99] above which the deadman is held
   bool hat_axes = true;        //!< ABS_HAT0X/Y and BTN_DPAD_* drive vx/vy while the stick is idle
   float hat_speed = 0.5F;      //!< magnitude of a digital hat command in [0, 1]
   bool software_fuzz = false;  //!< apply the kernel's fuzz filter here (for unfiltered sources)
@@ -67,6 +69,15 @@ struct GamepadMapping {
 
 //! Hysteresis of the analog trigger deadman: released below threshold minus this [normalized].
 inline constexpr float kTriggerReleaseHysteresis = 0.05F;
+
+//! The ranges of GamepadMapping's numeric fields, declared once: validate_mapping() checks them
+//! and the configuration loader (section joystick.gamepad) reads with them.
+namespace gamepad_ranges {
+inline constexpr FieldRange kDeadzone{0.0, 0.9};
+//! Above the release hysteresis (a trigger must be able to release) and below a full press.
+inline constexpr FieldRange kTriggerThreshold{0.06, 0.99};
+inline constexpr FieldRange kHatSpeed{0.0, 1.0};
+}  // namespace gamepad_ranges
 
 //! Checks a mapping's ranges. Returns nullptr if valid, else a message naming the field.
 //! Not real-time relevant (pure, no allocation).
