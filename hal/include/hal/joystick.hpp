@@ -12,6 +12,17 @@ namespace cr10::hal {
 //! Lifecycle: init() once, outside the tick; then read() once per tick; then shutdown().
 //! Threads: init() and shutdown() from the main thread; read() from the tick thread only. A backend
 //! with a device reader thread publishes a snapshot that read() copies without blocking.
+//!
+//! The robot link's rules (robot_link.hpp), where they apply to an input device:
+//!   - one status vocabulary: DeviceStatus per read(); JoystickState::connected says whether the
+//!     device is there. A joystick latches nothing: a device that comes back is reopened by its
+//!     reader thread, and the core re-arms only after the operator's deadman release and press.
+//!   - no activation: a joystick has nothing to enable; init() opens it, and reopening after an
+//!     unplug happens off the tick, on the reader thread, never in read().
+//!   - input age is the core's to judge (tick.input_timeout_s, the one input watchdog): read()
+//!     returns the newest sample with its receive time, and a reader thread republishes an
+//!     unchanged state (a stick at rest sends no events) so that a live device never looks stale.
+//!   - shutdown() joins the reader thread; idempotent.
 class Joystick {
  public:
   virtual ~Joystick() = default;
