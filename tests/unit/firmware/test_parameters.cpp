@@ -347,14 +347,17 @@ TEST_CASE("write_changed_parameters lists only the values away from the defaults
   cr10::config::write_changed_parameters(none, cr10::config::default_teleop_config());
   CHECK(none.str().empty());
   const TeleopConfig c = cr10::config::load_teleop_config_text(
-      "tick: {period_s: 0.004}\nshaping: {mode: path}\nworkspace: {margin_m: 0.05}\n", "t.yaml",
-      kConfigDir);
+      "tick: {period_s: 0.004}\nshaping: {mode: path}\nworkspace: {margin_m: 0.05}\n"
+      "link: {can: {heartbeat_period_ms: 10}}\njoystick: {gamepad: {deadzone: 0.2}}\n",
+      "t.yaml", kConfigDir);
   std::ostringstream changed;
   cr10::config::write_changed_parameters(changed, c);
   CHECK(changed.str() ==
         "  tick.period_s = 0.004 s (default 0.008, range [0.001, 0.05])\n"
         "  shaping.mode = path (default humanized, range direct, paper, humanized, path)\n"
-        "  workspace.margin_m = 0.05 m (default 0.02, range [0, 0.5])\n");
+        "  workspace.margin_m = 0.05 m (default 0.02, range [0, 0.5])\n"
+        "  joystick.gamepad.deadzone = 0.2 (default 0.1, range [0, 0.9])\n"
+        "  link.can.heartbeat_period_ms = 10 ms (default 20, range [5, 1000])\n");
 }
 
 namespace {
@@ -476,13 +479,4 @@ TEST_CASE("the gamepad and link tables agree with their structs and the loader a
   cr10::hal::DobotLinkConfig c;
   dialect.set(c, 0, 0.0);
   CHECK(c.dialect == cr10::hal::DobotLinkConfig::kV3);
-  // --check lists a changed link value too.
-  const TeleopConfig changed = cr10::config::load_teleop_config_text(
-      "link: {can: {heartbeat_period_ms: 10}}\njoystick: {gamepad: {deadzone: 0.2}}\n", "t.yaml",
-      kConfigDir);
-  std::ostringstream out;
-  cr10::config::write_changed_parameters(out, changed);
-  CHECK(out.str() ==
-        "  joystick.gamepad.deadzone = 0.2 (default 0.1, range [0, 0.9])\n"
-        "  link.can.heartbeat_period_ms = 10 ms (default 20, range [5, 1000])\n");
 }
