@@ -17,7 +17,7 @@ cr10_set_warnings(control)
 # that control itself keeps linking Eigen only.
 find_path(LIBFIXMATH_INCLUDE_DIR fix16.h PATH_SUFFIXES libfixmath REQUIRED)
 find_library(LIBFIXMATH_LIBRARY NAMES libfixmath liblibfixmath.a REQUIRED)
-add_library(control_q16 STATIC src/shaping_q16.cpp)
+add_library(control_q16 STATIC src/q16.cpp src/shaping_q16.cpp src/path_shaping_q16.cpp)
 target_include_directories(control_q16 SYSTEM PRIVATE ${LIBFIXMATH_INCLUDE_DIR})
 target_link_libraries(control_q16 PUBLIC control PRIVATE ${LIBFIXMATH_LIBRARY})
 cr10_set_warnings(control_q16)

@@ -492,7 +492,9 @@ TEST_CASE("docs/numerics.md shows the code's range and division tables", "[range
 }
 
 TEST_CASE("every division of the shaping and the tick is in the division table", "[ranges][docs]") {
-  for (const char* file : {rg::kShapingCpp, rg::kShapingQ16Cpp, rg::kCoreCpp, rg::kPathCpp}) {
+  for (const char* file :
+       {rg::kShapingCpp, rg::kShapingQ16Cpp, rg::kCoreCpp, rg::kPathCpp, rg::kPathImpl,
+        rg::kPathQ16Cpp, rg::kQ16Cpp, rg::kQ16Hpp, rg::kPathHpp, rg::kPathQ16Hpp}) {
     const std::string code =
         code_only(cr10::test::slurp(std::string(CR10_SOURCE_DIR) + "/" + file));
     REQUIRE(!code.empty());

@@ -68,6 +68,9 @@ enum PathFlag : std::uint32_t {
   kPathPositionClamped = 1u << 13,   //!< a hard lag clamp moved sigma (accel/jerk not honoured)
   kPathStrokeStart = 1u << 14,       //!< a new stroke began on this tick (buffer at p_cmd)
   kPathFeedbackLimited = 1u << 15,   //!< position feedback capped at feedback_max_mps
+  //! Q16.16 only: an internal operation saturated; zero output, buffer dropped (never inside the
+  //! declared input range of parameters that validate_q16 accepts).
+  kPathOverflow = 1u << 16,
 };
 
 //! Parameters of the path shaper. Defaults are the product defaults; validate() checks the ranges
@@ -140,24 +143,63 @@ struct PathParams {
   [[nodiscard]] const char* validate() const noexcept;
 };
 
-//! Result of one path-shaping step. All zero (flags aside) when the input was rejected.
-struct PathOutput {
-  double vx_mps;   //!< task velocity: secant feed-forward + k_pos*(p_ref - p_cmd) [m/s]
-  double vy_mps;   //!< |v| <= speed_max_mps + feedback_max_mps
-  double ref_x_m;  //!< reference point on the buffered path after this tick [m]
-  double ref_y_m;
-  double op_x_m;  //!< operator's intended point, end of the buffer [m]
-  double op_y_m;
-  double sigma_m;          //!< arc position of the reference along the stroke [m], [0, 1000]
-  double s_op_m;           //!< arc position of the operator along the stroke [m], >= sigma_m
-  double lag_m;            //!< s_op - sigma [m], [0, lag_max_m]
-  double lag_s;            //!< operator-motion time since the operator was at sigma [s]
-  double curvature_per_m;  //!< C of the buffered path at the reference, clamped [1/m]; 0 idle
-  double speed_mps;        //!< reference speed along the path [m/s], [0, speed_max_mps]
-  double accel_mps2;       //!< reference tangential acceleration [m/s^2], |.| <= accel_max
-  double gain_k;           //!< K in use, v = K*C^(-1/3) [m^(2/3)/s]; 0 idle
-  std::uint32_t flags;     //!< PathFlag bits
+//! The path shaper's arithmetic in double, SI units: the product's shaper (PathShaper). The
+//! Q16.16 one is PathArithQ16 (control/path_shaping_q16.hpp). An arithmetic names the stored
+//! type Num, the intermediate type Acc, its length unit, the rebase points of arc and time, and
+//! the functions the law needs.
+struct PathArithDouble {
+  using Num = double;
+  using Acc = double;
+  static constexpr double kLengthPerMetre = 1.0;  //!< length unit: the metre
+  static constexpr double kArcRebase = 1000.0;    //!< [length unit]
+  static constexpr double kTimeRebase = 1.0e5;    //!< [s]
+  static constexpr double lit(double x) noexcept { return x; }
+  static Num from_double(double x) noexcept { return x; }
+  static bool finite(Num x) noexcept;
+  static Acc abs(Acc x) noexcept;
+  static Acc sqrt(Acc x) noexcept;
+  static Acc cbrt(Acc x) noexcept;
+  static Acc hypot(Acc x, Acc y) noexcept;
+  //! Turning angle in [0, pi] from chord u to chord w: atan2(|u x w|, u . w).
+  static Acc turn(Acc ux, Acc uy, Acc wx, Acc wy) noexcept;
+  static std::int64_t floor_int(Acc x) noexcept;  //!< floor
+  static std::int64_t round_int(Acc x) noexcept;  //!< halves away from zero
+  static Acc highest() noexcept;                  //!< +infinity
+  //! x * num / den, den > 0: x * (num / den) here (the law as tuned).
+  static Acc scale(Acc x, Acc num, Acc den) noexcept { return x * (num / den); }
+  //! num/den for den > 0, else big (the horizon plan's "no bound").
+  static Acc ratio_or(Acc num, Acc den, Acc big) noexcept { return den > 0.0 ? num / den : big; }
+  static void clear_saturation() noexcept {}
+  static bool saturated() noexcept { return false; }
 };
+
+//! Result of one path-shaping step, in the arithmetic's number type and length unit (double:
+//! metres; the Q16 shaper converts to its own output, PathOutputQ16). All zero (flags aside)
+//! when the input was rejected.
+template <class A>
+struct BasicPathOutput {
+  using Num = typename A::Num;
+
+  Num vx_mps;   //!< task velocity: secant feed-forward + k_pos*(p_ref - p_cmd) [m/s]
+  Num vy_mps;   //!< |v| <= speed_max_mps + feedback_max_mps
+  Num ref_x_m;  //!< reference point on the buffered path after this tick [m]
+  Num ref_y_m;
+  Num op_x_m;  //!< operator's intended point, end of the buffer [m]
+  Num op_y_m;
+  Num sigma_m;          //!< arc position of the reference along the stroke [m], [0, 1000]
+  Num s_op_m;           //!< arc position of the operator along the stroke [m], >= sigma_m
+  Num lag_m;            //!< s_op - sigma [m], [0, lag_max_m]
+  Num lag_s;            //!< operator-motion time since the operator was at sigma [s]
+  Num curvature_per_m;  //!< C of the buffered path at the reference, clamped [1/m]; 0 idle
+  Num speed_mps;        //!< reference speed along the path [m/s], [0, speed_max_mps]
+  //! Reference tangential acceleration [m/s^2], |.| <= accel_max except on a hard clamp of
+  //! sigma and the tick after (then up to speed_max/dt): an intermediate, A::Acc.
+  typename A::Acc accel_mps2;
+  Num gain_k;           //!< K in use, v = K*C^(-1/3) [m^(2/3)/s]; 0 idle
+  std::uint32_t flags;  //!< PathFlag bits
+};
+
+using PathOutput = BasicPathOutput<PathArithDouble>;
 
 //! Path-preserving shaper, one per operator input stream. Fixed capacity, no allocation after
 //! construction, noexcept, no clock.
@@ -177,10 +219,19 @@ struct PathOutput {
 //! clamps keep sigma inside [walls, s_op] whatever happens (flag). With the stick centred the
 //! operator point and its clock stop; the reference brakes into the end of the buffer, and the
 //! shaper goes idle, holding the end point by the feedback term.
-class PathShaper {
+//!
+//! One law in two arithmetics: BasicPathShaper<PathArithDouble> is PathShaper (double, metres);
+//! BasicPathShaper<PathArithQ16> is the Q16.16 instantiation behind PathShaperQ16
+//! (control/path_shaping_q16.hpp, centimetres). Stored values are A::Num, intermediates A::Acc.
+template <class A>
+class BasicPathShaper {
  public:
+  using Num = typename A::Num;
+  using Acc = typename A::Acc;
+  using Output = BasicPathOutput<A>;
+
   //! @param p valid parameters (check with validate() first; invalid ones give zero output).
-  explicit PathShaper(const PathParams& p) noexcept;
+  explicit BasicPathShaper(const PathParams& p) noexcept;
 
   //! Replaces the parameters, keeping the stroke; call between ticks. Invalid p are ignored.
   //! @return true if p was valid and applied.
@@ -198,15 +249,15 @@ class PathShaper {
   //! accel_max_mps2's 3). Non-finite or <= 0: unknown, the parameter alone. Kept within
   //! [kPathCapabilityFloor * parameter, parameter]. Until called: the parameters. The jerk stays
   //! jerk_max_mps3: planning with the joints' jerk at the TCP was measured to cost beta (Ellipse 1
-  //! -0.29 -> -0.24) without keeping the path better.
-  void set_arm_capability(double tangential_mps2, double normal_mps2) noexcept;
+  //! -0.29 -> -0.24) without keeping the path better. In the arithmetic's length unit.
+  void set_arm_capability(Num tangential_mps2, Num normal_mps2) noexcept;
 
   //! One tick. @param v_op_x_mps, v_op_y_mps the operator's intended velocity K_v*V_i [m/s];
   //! @param p_cmd_x_m, p_cmd_y_m the commanded TCP position now [m]; @param dt_s time since the
   //! previous tick [s], clamped to [dt_min_s, dt_max_s]. @return the task velocity and the state;
-  //! finite and bounded for any input.
-  [[nodiscard]] PathOutput step(double v_op_x_mps, double v_op_y_mps, double p_cmd_x_m,
-                                double p_cmd_y_m, double dt_s) noexcept;
+  //! finite and bounded for any input. Lengths in the arithmetic's unit.
+  [[nodiscard]] Output step(Num v_op_x_mps, Num v_op_y_mps, Num p_cmd_x_m, Num p_cmd_y_m,
+                            Num dt_s) noexcept;
 
   //! True when no stroke is buffered (reference caught up and the stick centred, or after reset).
   [[nodiscard]] bool idle() const noexcept { return idle_; }
@@ -216,77 +267,97 @@ class PathShaper {
 
   //! Tangential and normal acceleration bounds in use (the parameters, or the arm's capability
   //! where lower) [m/s^2].
-  [[nodiscard]] double accel_bound_mps2() const noexcept { return accel_eff_mps2_; }
-  [[nodiscard]] double accel_normal_bound_mps2() const noexcept { return accel_normal_eff_mps2_; }
+  [[nodiscard]] Num accel_bound_mps2() const noexcept { return accel_eff_mps2_; }
+  [[nodiscard]] Num accel_normal_bound_mps2() const noexcept { return accel_normal_eff_mps2_; }
 
   //! Read-only state for range checks (docs/numerics.md): reference speed along the path
   //! [m/s], its tangential acceleration [m/s^2], and K of the last moving tick [m^(2/3)/s].
-  [[nodiscard]] double reference_speed_mps() const noexcept { return v_mps_; }
-  [[nodiscard]] double reference_accel_mps2() const noexcept { return a_mps2_; }
-  [[nodiscard]] double gain_k() const noexcept { return gain_k_; }
+  [[nodiscard]] Num reference_speed_mps() const noexcept { return v_mps_; }
+  [[nodiscard]] Acc reference_accel_mps2() const noexcept { return a_mps2_; }
+  [[nodiscard]] Num gain_k() const noexcept { return gain_k_; }
 
  private:
   struct Sample {
-    double x_m;  //!< position [m], |.| <= position_limit_m + lag
-    double y_m;
-    double s_m;  //!< arc position [m], [0, kArcRebaseM + lag]
-    double t_s;  //!< operator-motion time at this point [s], [0, kTimeRebaseS]
-    double c13;  //!< C^(1/3) of the clamped curvature [m^(-1/3)], or -1 if unknown
+    Num x_m;  //!< position [m], |.| <= position_limit_m + lag
+    Num y_m;
+    Num s_m;     //!< arc position [m], [0, kArcRebase + lag]
+    Num t_s;     //!< operator-motion time at this point [s], [0, kTimeRebase]
+    Num c13;     //!< C^(1/3) of the clamped curvature [m^(-1/3)], or -1 if unknown
     bool final;  //!< c13 computed with the full window
   };
+  //! The parameters in the arithmetic (cache_params), lengths in its unit.
+  struct Cached {
+    Num h;                                           //!< sample spacing
+    Num lag_max, lag_max_s, lag_plan_m, lag_plan_s;  //!< bounds; *_plan: kPlanMargin of them
+    Num speed_max, accel_max, jerk_max, accel_n_max, brake_fraction, tau_v, k_pos, feedback_max;
+    Num accel_floor, accel_n_floor;  //!< kPathCapabilityFloor times the accel bounds
+    Num tau_k, prior, c_min, c_max, deadband, input_limit, position_limit, dt_min, dt_max;
+    Num k_max;  //!< speed_max * c13_hi: the clamp of K
+    Num k_big;  //!< a K past every speed cap (horizon plan bounds)
+    Num finish_distance, finish_speed;
+  };
 
+  Output step_impl(Num v_op_x, Num v_op_y, Num p_cmd_x, Num p_cmd_y, Num dt_in) noexcept;
   void cache_params() noexcept;
   void cache_braking() noexcept;
-  void start_stroke(double x_m, double y_m) noexcept;
-  void push_operator(double x_m, double y_m, double ds_m, double t0_s, double t1_s) noexcept;
-  void push_sample(double x_m, double y_m, double s_m, double t_s) noexcept;
+  void start_stroke(Num x_m, Num y_m) noexcept;
+  void push_operator(Num x_m, Num y_m, Acc ds_m, Acc t0_s, Acc t1_s) noexcept;
+  void push_sample(Num x_m, Num y_m, Num s_m, Num t_s) noexcept;
   void update_curvatures() noexcept;
   void rebase() noexcept;
   [[nodiscard]] const Sample& at(std::size_t i) const noexcept;  // i: 0 = oldest
   [[nodiscard]] Sample& at(std::size_t i) noexcept;
-  [[nodiscard]] double sample_c13(std::size_t i, double neutral) const noexcept;
-  [[nodiscard]] double c13_at(double s_m, double neutral) const noexcept;
-  void point_at(double s_m, double& x_m, double& y_m) const noexcept;
-  [[nodiscard]] double op_time_at(double s_m) const noexcept;
-  [[nodiscard]] bool time_wall(double& s_wall_m, double& v_wall_mps) const noexcept;
-  [[nodiscard]] double braking_speed(double d_m) const noexcept;
-  [[nodiscard]] double braking_slope(double d_m) const noexcept;
+  [[nodiscard]] Acc sample_c13(std::size_t i, Acc neutral) const noexcept;
+  [[nodiscard]] Acc c13_at(Acc s_m, Acc neutral) const noexcept;
+  void point_at(Acc s_m, Acc& x_m, Acc& y_m) const noexcept;
+  [[nodiscard]] Acc op_time_at(Acc s_m) const noexcept;
+  [[nodiscard]] bool time_wall(Acc& s_wall_m, Acc& v_wall_mps) const noexcept;
+  [[nodiscard]] Acc braking_speed(Acc d_m) const noexcept;
+  [[nodiscard]] Acc braking_slope(Acc d_m) const noexcept;
 
   PathParams params_;
   bool params_valid_ = false;
+  Cached c_{};
   std::array<Sample, kPathBufferCapacity> buf_{};
   std::size_t first_ = 0;                 //!< ring index of the oldest sample, [0, capacity)
   std::size_t count_ = 0;                 //!< samples held, [0, capacity]
   std::size_t half_window_samples_ = 10;  //!< window_m/2 in samples, [2, 50]
-  double a_brake_mps2_ = 1.8;             //!< a_b = brake_fraction*accel bound [m/s^2]
-  double brake_c_mps_ = 0.1;              //!< c of the braking curve [m/s], [0, 1e3]
+  Num a_brake_mps2_{};                    //!< a_b = brake_fraction*accel bound [m/s^2]
+  Num brake_c_mps_{};                     //!< c of the braking curve [m/s], [0, 1e3]
   //! Bounds of this tick: min(parameter, arm capability), >= kPathCapabilityFloor * parameter.
-  double accel_eff_mps2_ = 3.0;         //!< tangential acceleration [m/s^2]
-  double accel_normal_eff_mps2_ = 5.0;  //!< normal acceleration [m/s^2]
+  Num accel_eff_mps2_{};         //!< tangential acceleration [m/s^2]
+  Num accel_normal_eff_mps2_{};  //!< normal acceleration [m/s^2]
 
   bool idle_ = true;
   bool has_hold_ = false;   //!< hold point valid (false after reset)
   bool finishing_ = false;  //!< stick centred during a stroke
-  double hold_x_m_ = 0.0;   //!< end point of the last stroke [m]
-  double hold_y_m_ = 0.0;
-  double op_x_m_ = 0.0;  //!< operator point (head) [m]
-  double op_y_m_ = 0.0;
-  double s_op_m_ = 0.0;           //!< operator arc [m], [0, kArcRebaseM + step]
-  double t_op_s_ = 0.0;           //!< operator-motion time [s], [0, kTimeRebaseS + dt]
-  double v_op_mps_ = 0.0;         //!< |v_op| of the last tick [m/s], [0, input_limit*sqrt 2]
-  double sigma_m_ = 0.0;          //!< reference arc [m], [s_op - lag_max_m, s_op]
-  double v_mps_ = 0.0;            //!< reference speed [m/s], [0, speed_max]
-  double a_mps2_ = 0.0;           //!< reference accel [m/s^2], [-accel_max, accel_max]
-  double gain_k_ = 0.0;           //!< K of the last moving tick [m^(2/3)/s] (diagnostic)
-  double speed_level_mps_ = 0.0;  //!< s_bar [m/s], [0, input_limit*sqrt 2]
-  double k_num_ = 0.0;      //!< forgotten sum of C^(1/3)*ds [m^(2/3)], [0, c13_hi*speed*tau_k]
-  double k_den_s_ = 0.0;    //!< forgotten sum of operator dt [s], [0, tau_k_s + 2*dt_max]
-  double k_num1_ = 0.0;     //!< first section of k_num_ [m^(2/3)], same range
-  double k_den1_s_ = 0.0;   //!< first section of k_den_s_ [s], same range
-  double k_prior_m_ = 0.0;  //!< remaining weight of the prior [m], [0, ref_prior_m]
-  double c13_ref_ = 2.03;   //!< curvature_ref^(1/3) [m^(-1/3)]
-  double c13_lo_ = 1.0;     //!< curvature_min^(1/3)
-  double c13_hi_ = 10.0;    //!< curvature_max^(1/3)
+  Num hold_x_m_{};          //!< end point of the last stroke [m]
+  Num hold_y_m_{};
+  Num op_x_m_{};  //!< operator point (head) [m]
+  Num op_y_m_{};
+  Num s_op_m_{};    //!< operator arc [m], [0, kArcRebase + step]
+  Num t_op_s_{};    //!< operator-motion time [s], [0, kTimeRebase + dt]
+  Num v_op_mps_{};  //!< |v_op| of the last tick [m/s], [0, input_limit*sqrt 2]
+  Num sigma_m_{};   //!< reference arc [m], [s_op - lag_max_m, s_op]
+  Num v_mps_{};     //!< reference speed [m/s], [0, speed_max]
+  //! Reference accel [m/s^2], [-accel_max, accel_max], but up to speed_max/dt on a hard clamp of
+  //! sigma and the tick after (kPathPositionClamped): held in Acc, as that exceeds Q16.16 in cm.
+  Acc a_mps2_{};
+  Num gain_k_{};           //!< K of the last moving tick [m^(2/3)/s] (diagnostic)
+  Num speed_level_mps_{};  //!< s_bar [m/s], [0, input_limit*sqrt 2]
+  Num k_num_{};            //!< forgotten sum of C^(1/3)*ds [m^(2/3)], [0, c13_hi*speed*tau_k]
+  Num k_den_s_{};          //!< forgotten sum of operator dt [s], [0, tau_k_s + 2*dt_max]
+  Num k_num1_{};           //!< first section of k_num_ [m^(2/3)], same range
+  Num k_den1_s_{};         //!< first section of k_den_s_ [s], same range
+  Num k_prior_m_{};        //!< remaining weight of the prior [m], [0, ref_prior_m]
+  Num c13_ref_{};          //!< curvature_ref^(1/3) [m^(-1/3)]
+  Num c13_lo_{};           //!< curvature_min^(1/3)
+  Num c13_hi_{};           //!< curvature_max^(1/3)
 };
+
+extern template class BasicPathShaper<PathArithDouble>;
+
+//! The product's path shaper: double, SI units.
+using PathShaper = BasicPathShaper<PathArithDouble>;
 
 }  // namespace cr10::control

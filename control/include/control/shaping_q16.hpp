@@ -15,11 +15,10 @@
 // reads no clock. Parameters are converted from ShapingParams<double> at configuration.
 #include <cstdint>
 
+#include "control/q16.hpp"
 #include "control/shaping.hpp"
 
 namespace cr10::control {
-
-using q16_t = std::int32_t;  //!< libfixmath fix16_t: value * 65536
 
 //! Set in ShapingOutputQ16::flags when an internal operation saturated (never inside the
 //! declared input range; the output is then zero and the state reset).
@@ -33,29 +32,6 @@ struct ShapingOutputQ16 {
   q16_t gain;           //!< |V_out|/|V| [-]; 0 when the output is zero
   std::uint32_t flags;  //!< ShapingFlag bits, plus kShapeOverflow
 };
-
-namespace q16 {
-inline constexpr q16_t kOne = 65536;
-//! Saturating conversion for configuration and tests: NaN -> fix16_overflow (INT32_MIN),
-//! beyond +-32767.99998 -> INT32_MAX / INT32_MIN + 1. Not for the tick.
-[[nodiscard]] q16_t from_double(double x) noexcept;
-[[nodiscard]] constexpr double to_double(q16_t x) noexcept {
-  return static_cast<double>(x) / 65536.0;
-}
-//! Saturating helpers (exposed for tests). `sat` is set when the result saturated.
-[[nodiscard]] q16_t mul(q16_t a, q16_t b, bool& sat) noexcept;
-[[nodiscard]] q16_t add(q16_t a, q16_t b, bool& sat) noexcept;
-//! a/b in Q16 with rounding; b == 0 saturates (sat). Uses fix16_sdiv.
-[[nodiscard]] q16_t div(q16_t a, q16_t b, bool& sat) noexcept;
-//! num/den * 2^frac_bits for non-negative 64-bit num, den (same scale), rounded; saturates at
-//! INT64 / (2^31 - 1 when frac_bits = 16 and the result is a q16_t). den == 0 saturates.
-[[nodiscard]] std::uint64_t ratio(std::uint64_t num, std::uint64_t den, unsigned frac_bits,
-                                  std::uint64_t max, bool& sat) noexcept;
-//! floor(sqrt(x)) of a 64-bit integer.
-[[nodiscard]] std::uint64_t isqrt(std::uint64_t x) noexcept;
-//! floor(cbrt(x)) of a 64-bit integer.
-[[nodiscard]] std::uint64_t icbrt(std::uint64_t x) noexcept;
-}  // namespace q16
 
 //! Checks p.validate() and that the derived bounds fit Q16.16 with the int64 intermediates
 //! (finite differences 2*input_limit/dt_min_s, filter seeds, C_max*|V|max, the paper ratio).
