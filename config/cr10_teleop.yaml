@@ -15,7 +15,7 @@ tick:
 
 shaping:
   mode: humanized            # direct (traditional) | paper (as published) | humanized | path
-  arithmetic: float          # float (double) | q16: the shaper in Q16.16 (not with mode path)
+  arithmetic: float          # float (double) | q16: the shapers in Q16.16 (every mode)
   alpha: 0.15                # EMA factor of the acceleration, per sample (only if accel_tau_s 0)
   accel_tau_s: 0.04          # curvature estimator: critically damped low-pass, per section [s]
   deadband: 0.02             # |V| below this: zero output, state reset [units/s]

@@ -195,8 +195,8 @@ int main(int argc, char** argv) {
   }
   if (!mode.empty()) {
     (void)cr10::control::parse_shaping_mode(mode, config.core.shaping.mode);
-    // The mode from the command line meets the rest of the configuration here (e.g. --mode path
-    // with shaping.arithmetic q16, which has no Q16.16 law for path).
+    // The mode from the command line meets the rest of the configuration here (CoreConfig's
+    // rules between the tables; the file's own values were checked at load).
     if (const char* why = config.core.validate(); why != nullptr) {
       std::fprintf(stderr, "cr10-teleop: --mode %s: %s\n", mode.c_str(), why);
       return 2;

@@ -132,14 +132,12 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
   const cr10::platform::RealtimeReport rt_report = cr10::platform::enter_realtime(rt);
   cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
   // Start in `path` (the buffered path shaper); the tour's mode button then cycles through every
-  // mode, one per 12 s cycle, so each runs for about a quarter of the ticks. Arithmetic q16 (the
-  // Q16.16 shaper) has no path: it starts in direct and cycles the other three, a third each.
+  // mode, one per 12 s cycle, so each runs for about a quarter of the ticks; in both arithmetics
+  // (q16: ShaperQ16 and PathShaperQ16).
   const auto arithmetic =
       GENERATE(cr10::firmware::ShapingArithmetic::kFloat, cr10::firmware::ShapingArithmetic::kQ16);
-  const bool q16 = arithmetic == cr10::firmware::ShapingArithmetic::kQ16;
   config.core.shaping_arithmetic = arithmetic;
-  config.core.shaping.mode =
-      q16 ? cr10::control::ShapingMode::kDirect : cr10::control::ShapingMode::kPath;
+  config.core.shaping.mode = cr10::control::ShapingMode::kPath;
   cr10::hal::PatternParams p;
   p.pattern = cr10::hal::Pattern::kFigureEight;
   p.duration_s = 80000.0;
@@ -231,9 +229,9 @@ TEST_CASE("the whole core allocates nothing after init over 1e6 ticks", "[core][
     CHECK(state_ticks[static_cast<std::size_t>(CoreState::kFault)] > 0U);
     CHECK(rearms > 0U);
     CHECK(core.stats().faults_entered >= rearms);
-    CHECK((path_active_ticks > 0U) != q16);
+    CHECK(path_active_ticks > 0U);
   }
-  if (n >= 12'000 / 8 * 8 && !q16) {
+  if (n >= 12'000 / 8 * 8) {
     CHECK(path_active_ticks > n / 16);
   }
 }

@@ -23,6 +23,7 @@
 #include "app/runner.hpp"
 #include "config/teleop_config.hpp"
 #include "control/limits.hpp"
+#include "control/path_shaping_q16.hpp"
 #include "control/shaping_q16.hpp"
 #include "firmware/control_core.hpp"
 #include "hal/link_activation.hpp"
@@ -104,9 +105,12 @@ struct CoreRun {
 };
 
 //! One study pattern through app::run_session (--link sim, lockstep), as cr10-study runs it.
+//! k_pos_scale multiplies the path shaper's position gain (a control run: 1 + 1e-9).
 CoreRun run_pattern(const cr10::analysis::MotionSpec& spec, ShapingMode mode,
-                    ShapingArithmetic arithmetic, const std::string& log_path) {
+                    ShapingArithmetic arithmetic, const std::string& log_path,
+                    double k_pos_scale = 1.0) {
   cr10::config::TeleopConfig config = cr10::config::default_teleop_config();
+  config.core.path.k_pos_per_s *= k_pos_scale;
   config.core.shaping.mode = mode;
   config.core.shaping_arithmetic = arithmetic;
   std::string error;
@@ -245,7 +249,7 @@ TEST_CASE("a shaper-rejected input faults and stops the arm in both arithmetics"
   }
 }
 
-TEST_CASE("arithmetic q16: the mode button cycles direct, paper, humanized and skips path",
+TEST_CASE("arithmetic q16: the mode button cycles through every mode, path included",
           "[q16_core]") {
   for (const ShapingArithmetic a : {ShapingArithmetic::kFloat, ShapingArithmetic::kQ16}) {
     Rig rig(a, ShapingMode::kDirect);
@@ -258,13 +262,8 @@ TEST_CASE("arithmetic q16: the mode button cycles direct, paper, humanized and s
       rig.joy.buttons = 0;
       (void)rig.tick();
     }
-    if (a == ShapingArithmetic::kQ16) {
-      CHECK(seen == std::vector<ShapingMode>{ShapingMode::kPaper, ShapingMode::kHumanized,
-                                             ShapingMode::kDirect, ShapingMode::kPaper});
-    } else {
-      CHECK(seen == std::vector<ShapingMode>{ShapingMode::kPaper, ShapingMode::kHumanized,
-                                             ShapingMode::kPath, ShapingMode::kDirect});
-    }
+    CHECK(seen == std::vector<ShapingMode>{ShapingMode::kPaper, ShapingMode::kHumanized,
+                                           ShapingMode::kPath, ShapingMode::kDirect});
   }
 }
 
@@ -278,9 +277,14 @@ TEST_CASE("shaping.arithmetic: float by default, q16 on request, errors with fil
       "shaping:\n  mode: paper\n  arithmetic: q16\n", "t.yaml", CR10_SOURCE_DIR "/config");
   CHECK(q.core.shaping_arithmetic == ShapingArithmetic::kQ16);
   CHECK(q.core.shaping.mode == ShapingMode::kPaper);
-  CHECK_THAT(error_of("shaping:\n  mode: path\n  arithmetic: q16\n"),
-             Catch::Matchers::StartsWith("t.yaml:3: shaping.arithmetic: q16 has no law for mode "
-                                         "path"));
+  const cr10::config::TeleopConfig qp = cr10::config::load_teleop_config_text(
+      "shaping:\n  mode: path\n  arithmetic: q16\n", "t.yaml", CR10_SOURCE_DIR "/config");
+  CHECK(qp.core.shaping.mode == ShapingMode::kPath);
+  CHECK(qp.core.shaping_arithmetic == ShapingArithmetic::kQ16);
+  // A path parameter the double law accepts but whose Q16.16 store would not fit (cm/s^3).
+  CHECK(error_of("path:\n  jerk_max_mps3: 400\n") == "(no error)");
+  CHECK_THAT(error_of("shaping:\n  arithmetic: q16\npath:\n  jerk_max_mps3: 400\n"),
+             Catch::Matchers::StartsWith("t.yaml:4: path.jerk_max_mps3:"));
   CHECK_THAT(error_of("shaping:\n  arithmetic: fixed\n"),
              Catch::Matchers::StartsWith("t.yaml:2: shaping.arithmetic:"));
   // Parameters valid for the double shaper whose derived bounds do not fit Q16.16.
@@ -292,6 +296,8 @@ TEST_CASE("shaping.arithmetic: float by default, q16 on request, errors with fil
   c.shaping_arithmetic = ShapingArithmetic::kQ16;
   CHECK(c.validate() == nullptr);
   c.shaping.mode = ShapingMode::kPath;
+  CHECK(c.validate() == nullptr);
+  c.path.jerk_max_mps3 = 400.0;
   CHECK(c.validate() != nullptr);
   c.shaping_arithmetic = ShapingArithmetic::kFloat;
   CHECK(c.validate() == nullptr);
@@ -382,6 +388,70 @@ TEST_CASE("arithmetic q16 matches float on the whole core for every study patter
         CHECK(max_dv > 0.0);  // the two runs did use different shapers
       }
     }
+  }
+}
+
+TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every study pattern",
+          "[q16_core][study][path]") {
+  // The Q16.16 path shaper (control/path_shaping_q16.hpp) in the tick, through app::run_session
+  // as cr10-study runs the patterns. Executed beta within 0.005 on the steady operators (the
+  // quick set, Ellipse 1 the must-show). On the others the float law itself is not continuous
+  // at the tick: its jerk-limited speed tracker, and the joint limiter, amplify any change of
+  // the input (docs/numerics.md). The control run shows how far: float again with the position
+  // gain changed by 1e-9. The Q16 beta must lie within 1.5 times the largest control difference
+  // of those patterns (at least kNoisyBetaTol). On every pattern: no fault and both runs active
+  // on the same ticks (the lag bound on every tick of the Q16 shaper: test_path_shaping_q16).
+  constexpr double kNoisyBetaTol = 0.025;
+  std::vector<double> noisy_db;
+  double control_max = 0.0;
+  for (const cr10::analysis::MotionSpec& spec : cr10::analysis::paper_motion_set()) {
+    if (CR10_SLOW_BUILD != 0 && !spec.quick) {
+      continue;
+    }
+    const CoreRun f =
+        run_pattern(spec, ShapingMode::kPath, ShapingArithmetic::kFloat, "q16_path_float.csv");
+    const CoreRun q =
+        run_pattern(spec, ShapingMode::kPath, ShapingArithmetic::kQ16, "q16_path_q16.csv");
+    // The control: float again, its position gain changed by 1e-9 (relative).
+    const CoreRun c = run_pattern(spec, ShapingMode::kPath, ShapingArithmetic::kFloat,
+                                  "q16_path_control.csv", 1.0 + 1e-9);
+    REQUIRE(f.log.size() == q.log.size());
+    double max_dv = 0.0;
+    double max_dp = 0.0;
+    std::size_t active = 0;
+    for (std::size_t i = 0; i < f.log.size(); ++i) {
+      REQUIRE(f.log.active[i] == q.log.active[i]);
+      active += f.log.active[i] != 0U ? 1U : 0U;
+      max_dv = std::max(max_dv, std::hypot(f.log.cmd_vx_mps[i] - q.log.cmd_vx_mps[i],
+                                           f.log.cmd_vy_mps[i] - q.log.cmd_vy_mps[i]));
+      max_dp = std::max(max_dp, std::hypot(f.log.tcp_x_m[i] - q.log.tcp_x_m[i],
+                                           f.log.tcp_y_m[i] - q.log.tcp_y_m[i]));
+    }
+    const double db = q.summary.beta - f.summary.beta;
+    const double db_control = c.summary.beta - f.summary.beta;
+    WARN(spec.id << " path beta float " << f.summary.beta << " q16 " << q.summary.beta << " diff "
+                 << db << " (float with k_pos*(1+1e-9): " << db_control << "), max |dv| " << max_dv
+                 << " m/s, max |dp| " << max_dp * 1e3 << " mm");
+    CHECK(active > 300);
+    CHECK(f.summary.final_state != CoreState::kFault);
+    CHECK(q.summary.final_state != CoreState::kFault);
+    CHECK((q.summary.fault_causes_seen & cr10::firmware::kFaultNumeric) == 0U);
+    REQUIRE(f.summary.beta_ok);
+    REQUIRE(q.summary.beta_ok);
+    CHECK(max_dv > 0.0);  // the two runs did use different shapers
+    if (spec.quick) {
+      CHECK(std::abs(db) <= 0.005);
+      CHECK(std::abs(db_control) < 1e-6);  // the steady operators are well conditioned
+    } else {
+      noisy_db.push_back(db);
+      control_max = std::max(control_max, std::abs(db_control));
+    }
+  }
+  const double bound = std::max(kNoisyBetaTol, 1.5 * control_max);
+  INFO("noisy patterns: largest beta difference of the control " << control_max << ", bound "
+                                                                 << bound);
+  for (const double db : noisy_db) {
+    CHECK(std::abs(db) <= bound);
   }
 }
 

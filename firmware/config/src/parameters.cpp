@@ -108,8 +108,8 @@ constexpr std::string_view kShapingRules[] = {
     "curvature_min < curvature_max",
     "curvature_min <= curvature_ref <= curvature_max",
     "dt_min_s < dt_max_s",
-    "arithmetic q16: not with mode path, and the derived bounds must fit Q16.16 "
-    "(control::validate_q16)",
+    "arithmetic q16: the derived bounds must fit Q16.16 (control::validate_q16; table `path` "
+    "too)",
 };
 
 constexpr Param<TC> kPathParams[] = {
@@ -173,6 +173,8 @@ constexpr std::string_view kPathRules[] = {
     "input_limit_mps * sqrt(2) * dt_max_s <= 0.1 m",
     "lag_max_m + window_m + one tick of travel fit the path buffer (kPathBufferCapacity samples "
     "0.5 mm apart)",
+    "with shaping.arithmetic q16: jerk_max_mps3 <= 300, curvature_min_per_m >= 0.1, and the "
+    "other bounds of control::validate_q16 (the shaper in Q16.16 centimetres)",
 };
 
 constexpr Param<TC> kTaskParams[] = {

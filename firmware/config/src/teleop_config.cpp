@@ -56,7 +56,7 @@ control::Cr10Model read_model(const YamlReader& root, const std::string& base_di
 }
 
 // `shaping`: the keys of its table, then the rules between them (ShapingParams::validate) and
-// those of the Q16 arithmetic.
+// those of the Q16 arithmetic (the `path` table's are checked with it).
 void read_shaping(const YamlReader& s, TeleopConfig& c) {
   read_parameters(s, teleop_section("shaping"), c);
   s.finish();
@@ -65,13 +65,6 @@ void read_shaping(const YamlReader& s, TeleopConfig& c) {
     s.fail_validation(e);
   }
   if (c.core.shaping_arithmetic == firmware::ShapingArithmetic::kQ16) {
-    if (p.mode == control::ShapingMode::kPath) {
-      // Mode path's speed law (control::PathShaper) exists in double only.
-      s.fail(
-          "q16 has no law for mode path (its speed law is double only): use mode direct, "
-          "paper or humanized, or arithmetic float",
-          "arithmetic");
-    }
     if (const char* e = control::validate_q16(p); e != nullptr) {
       s.fail_validation(e);
     }
@@ -107,6 +100,12 @@ TeleopConfig load(const YamlReader& root, const std::string& base_dir) {
     checked.period_s = k.period_s;  // the core runs the shaper at the tick
     if (const char* e = checked.validate(); e != nullptr) {
       s->fail_validation(e);
+    }
+    // The Q16.16 path shaper stores some of them in centimetres (control::validate_q16).
+    if (k.shaping_arithmetic == firmware::ShapingArithmetic::kQ16) {
+      if (const char* e = control::validate_q16(checked); e != nullptr) {
+        s->fail_validation(e);
+      }
     }
   }
   if (auto t = root.optional_map("task")) {

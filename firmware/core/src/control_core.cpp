@@ -29,17 +29,15 @@ void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
   }
 }
 
-//! The mode after m on a mode-button press; Q16 arithmetic has no law for path and skips it.
-[[nodiscard]] control::ShapingMode next_mode(control::ShapingMode m,
-                                             ShapingArithmetic arithmetic) noexcept {
+//! The mode after m on a mode-button press.
+[[nodiscard]] control::ShapingMode next_mode(control::ShapingMode m) noexcept {
   switch (m) {
     case control::ShapingMode::kDirect:
       return control::ShapingMode::kPaper;
     case control::ShapingMode::kPaper:
       return control::ShapingMode::kHumanized;
     case control::ShapingMode::kHumanized:
-      return arithmetic == ShapingArithmetic::kQ16 ? control::ShapingMode::kDirect
-                                                   : control::ShapingMode::kPath;
+      return control::ShapingMode::kPath;
     case control::ShapingMode::kPath:
       return control::ShapingMode::kDirect;
   }
@@ -53,6 +51,30 @@ void to_array(const control::Vec6& v, hal::JointArray& a) noexcept {
     return std::numeric_limits<control::q16_t>::min();
   }
   return static_cast<control::q16_t>(std::lround(v * 65536.0));
+}
+
+//! A Q16.16 path-shaper output (centimetres) as PathOutput (metres): the log and the rest of the
+//! tick see one type whatever the arithmetic.
+[[nodiscard]] control::PathOutput from_q16_cm(const control::PathOutputQ16& q) noexcept {
+  const auto m = [](control::q16_t cm) { return control::q16::to_double(cm) / 100.0; };
+  control::PathOutput o{};
+  o.vx_mps = m(q.vx_cmps);
+  o.vy_mps = m(q.vy_cmps);
+  o.ref_x_m = m(q.ref_x_cm);
+  o.ref_y_m = m(q.ref_y_cm);
+  o.op_x_m = m(q.op_x_cm);
+  o.op_y_m = m(q.op_y_cm);
+  o.sigma_m = m(q.sigma_cm);
+  o.s_op_m = m(q.s_op_cm);
+  o.lag_m = m(q.lag_cm);
+  o.lag_s = control::q16::to_double(q.lag_s);
+  o.curvature_per_m = control::q16::to_double(q.curvature_per_cm) * 100.0;
+  o.speed_mps = m(q.speed_cmps);
+  o.accel_mps2 = m(q.accel_cmps2);
+  constexpr double kCmPerM23 = 21.544346900318837;  // 100^(2/3): K in cm^(2/3)/s -> m^(2/3)/s
+  o.gain_k = control::q16::to_double(q.gain_k) / kCmPerM23;
+  o.flags = q.flags;
+  return o;
 }
 
 //! True when the robot itself is at fault: its frame reports an alarm or a drive fault, or the
@@ -152,18 +174,18 @@ const char* CoreConfig::validate() const noexcept {
   if (const char* e = shaping.validate(); e != nullptr) {
     return e;
   }
-  if (shaping_arithmetic == ShapingArithmetic::kQ16) {
-    if (shaping.mode == control::ShapingMode::kPath) {
-      return "shaping.arithmetic: q16 has no law for mode path (its speed law is double only)";
-    }
-    if (const char* e = control::validate_q16(shaping); e != nullptr) {
-      return e;
-    }
-  }
   control::PathParams p = path;
   p.period_s = period_s;
   if (const char* e = p.validate(); e != nullptr) {
     return e;
+  }
+  if (shaping_arithmetic == ShapingArithmetic::kQ16) {
+    if (const char* e = control::validate_q16(shaping); e != nullptr) {
+      return e;
+    }
+    if (const char* e = control::validate_q16(p); e != nullptr) {
+      return e;
+    }
   }
   if (const char* e = dls.validate(); e != nullptr) {
     return e;
@@ -212,6 +234,7 @@ ControlCore::ControlCore(const control::Cr10Model& model, const CoreConfig& conf
       shaper_(config.shaping),
       shaper_q16_(config.shaping),
       path_shaper_(core_path_params(config, model)),
+      path_shaper_q16_(core_path_params(config, model)),
       limiter_(model.limits),
       released_since_start_(!config.startup_release_required) {}
 
@@ -424,13 +447,14 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
   }
   if ((pressed & hal::kButtonModeCycle) != 0U && state_ != CoreState::kFault) {
     control::ShapingParams<double> p = config_.shaping;
-    p.mode = next_mode(p.mode, config_.shaping_arithmetic);
+    p.mode = next_mode(p.mode);
     if (shaper_.set_params(p) &&
         (config_.shaping_arithmetic == ShapingArithmetic::kFloat || shaper_q16_.set_params(p))) {
       config_.shaping = p;
       shaper_.reset();
       shaper_q16_.reset();
       path_shaper_.reset();  // a new mode starts its stroke where the arm is
+      path_shaper_q16_.reset();
       path_dir_valid_ = false;
     }
   }
@@ -487,6 +511,7 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
           shaper_.reset();
           shaper_q16_.reset();
           path_shaper_.reset();
+          path_shaper_q16_.reset();
           path_dir_valid_ = false;
         }
       }
@@ -542,10 +567,20 @@ void ControlCore::tick(std::int64_t now_ns, std::uint32_t missed) noexcept {
         cap_t = capability(path_dir_x_, path_dir_y_);
         cap_n = capability(-path_dir_y_, path_dir_x_);
       }
-      path_shaper_.set_arm_capability(cap_t, cap_n);
-      path =
-          path_shaper_.step(ox, oy, pose_cmd.translation().x(), pose_cmd.translation().y(), dt_s);
-      if ((path.flags & control::kPathInputRejected) != 0U) {
+      const double px = pose_cmd.translation().x();
+      const double py = pose_cmd.translation().y();
+      if (config_.shaping_arithmetic == ShapingArithmetic::kQ16) {
+        // Q16.16 in centimetres at the boundary, the result back to double metres.
+        constexpr double kCm = 100.0;
+        path_shaper_q16_.set_arm_capability(to_q16(cap_t * kCm), to_q16(cap_n * kCm));
+        const control::PathOutputQ16 q = path_shaper_q16_.step(
+            to_q16(ox * kCm), to_q16(oy * kCm), to_q16(px * kCm), to_q16(py * kCm), to_q16(dt_s));
+        path = from_q16_cm(q);
+      } else {
+        path_shaper_.set_arm_capability(cap_t, cap_n);
+        path = path_shaper_.step(ox, oy, px, py, dt_s);
+      }
+      if ((path.flags & (control::kPathInputRejected | control::kPathOverflow)) != 0U) {
         enter_fault(kFaultNumeric);
       }
       vx_mps = path.vx_mps;

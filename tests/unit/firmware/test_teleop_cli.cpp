@@ -121,17 +121,21 @@ TEST_CASE("a duplicated key or a model_file directory exits 2 with file:line", "
   CHECK_THAT(d.err, Catch::Matchers::Contains("model_dir' is a directory"));
 }
 
-TEST_CASE("mode path from the command line with shaping.arithmetic q16 exits 2, other modes run",
-          "[cli]") {
+TEST_CASE(
+    "shaping.arithmetic q16 runs every mode, path included; a path value it cannot hold exits 2",
+    "[cli]") {
   const std::string config = write_file("q16.yaml", "shaping:\n  arithmetic: q16\n");
-  const Run r = run("--config '" + config + "' --mode path" + kShort);
+  for (const char* mode : {"path", "paper"}) {
+    const Run ok = run("--config '" + config + "' --mode " + mode + kShort);
+    INFO(mode << ": " << ok.err);
+    CHECK(ok.exit_code == 0);
+  }
+  const std::string bad =
+      write_file("q16_jerk.yaml", "shaping:\n  arithmetic: q16\npath:\n  jerk_max_mps3: 400\n");
+  const Run r = run("--config '" + bad + "' --mode path" + kShort);
   INFO(r.err);
   CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, Catch::Matchers::Contains("--mode path"));
-  CHECK_THAT(r.err, Catch::Matchers::Contains("q16"));
-  const Run ok = run("--config '" + config + "' --mode paper" + kShort);
-  INFO(ok.err);
-  CHECK(ok.exit_code == 0);
+  CHECK_THAT(r.err, Catch::Matchers::Contains("q16_jerk.yaml:4: path.jerk_max_mps3:"));
 }
 
 TEST_CASE("the print-parameters flag prints the tables of docs/configuration.md and exits 0",

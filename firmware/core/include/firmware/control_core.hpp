@@ -12,6 +12,7 @@
 #include "control/ik.hpp"
 #include "control/limits.hpp"
 #include "control/path_shaping.hpp"
+#include "control/path_shaping_q16.hpp"
 #include "control/shaping.hpp"
 #include "control/shaping_q16.hpp"
 #include "firmware/tick_record.hpp"
@@ -41,11 +42,11 @@ inline constexpr double kStillSpeed_radps = 0.02;
 //! Largest distance of the measured joints from the hold at which a re-arm is accepted [rad].
 inline constexpr double kRearmHoldTolerance_rad = 0.02;
 
-//! Arithmetic of stage 3's shaper in the modes direct, paper and humanized (config key
-//! `shaping.arithmetic`). kFloat: control::Shaper<double>, the default. kQ16: control::ShaperQ16,
-//! the same law in Q16.16 fixed point (docs/numerics.md); the stick sample is converted at the
-//! boundary and the output back to double. Mode path has no Q16 law: validate() refuses kQ16
-//! with it, and the mode button skips it.
+//! Arithmetic of stage 3's shaper (config key `shaping.arithmetic`). kFloat:
+//! control::Shaper<double> and, in mode path, control::PathShaper; the default. kQ16:
+//! control::ShaperQ16 and control::PathShaperQ16, the same laws in Q16.16 fixed point
+//! (docs/numerics.md); the samples are converted at the boundary (path: to centimetres) and the
+//! outputs back to double.
 enum class ShapingArithmetic : std::uint8_t { kFloat, kQ16 };
 
 //! Name of an arithmetic: "float" or "q16". Never null.
@@ -70,8 +71,8 @@ struct CoreConfig {
   //! releases and presses it again. Off only for scripted or recorded operators.
   bool startup_release_required = true;
   control::ShapingParams<double> shaping{};
-  //! Arithmetic of the shaper (direct, paper, humanized); kQ16 needs a mode other than path and
-  //! parameters that fit Q16.16 (control::validate_q16).
+  //! Arithmetic of the shaper; kQ16 needs shaping and path parameters that fit Q16.16
+  //! (control::validate_q16, both: the mode button reaches every mode).
   ShapingArithmetic shaping_arithmetic = ShapingArithmetic::kFloat;
   //! Mode `path`: the path-preserving law. Its period_s is taken from period_s above and its
   //! speed_max_mps is capped at the TCP speed cap by the core.
@@ -162,6 +163,10 @@ class ControlCore {
   //! The Q16.16 shaper, run instead of shaper() when shaping_arithmetic is kQ16.
   [[nodiscard]] const control::ShaperQ16& shaper_q16() const noexcept { return shaper_q16_; }
   [[nodiscard]] const control::PathShaper& path_shaper() const noexcept { return path_shaper_; }
+  //! The Q16.16 path shaper, run instead of path_shaper() when shaping_arithmetic is kQ16.
+  [[nodiscard]] const control::PathShaperQ16& path_shaper_q16() const noexcept {
+    return path_shaper_q16_;
+  }
   [[nodiscard]] const control::JointLimiter& limiter() const noexcept { return limiter_; }
 
  private:
@@ -181,6 +186,7 @@ class ControlCore {
   control::Shaper<double> shaper_;
   control::ShaperQ16 shaper_q16_;
   control::PathShaper path_shaper_;
+  control::PathShaperQ16 path_shaper_q16_;
   //! Unit direction of the path mode's last task velocity (valid: faster than 1 mm/s), for the
   //! arm's capability along and across the path.
   bool path_dir_valid_ = false;
