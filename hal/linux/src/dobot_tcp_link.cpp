@@ -6,6 +6,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -244,6 +245,22 @@ struct DobotTcpLink::Impl {
     // allocates nothing (tests/functional/test_noalloc_links.cpp).
     io_error.reserve(1024);
     req.reply.reserve(dobot::ReplyFramer::kCapacity);
+    // The I/O thread's wake: write() signals it, so that a new command goes out at once instead
+    // of at the next poll timeout (io_poll_interval_s). Without it (eventfd refused), the poll
+    // timeout alone paces the thread, as before.
+    wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  }
+  ~Impl() { close_fd(wake_fd); }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  //! Wakes the I/O thread: one non-blocking eventfd write (no allocation, no lock), from write().
+  void wake() const noexcept {
+    if (wake_fd >= 0) {
+      const std::uint64_t one = 1;
+      // EAGAIN only if the counter were near 2^64: the thread drains it on every wake.
+      (void)!::write(wake_fd, &one, sizeof one);
+    }
   }
   std::string io_error;                           // I/O thread: the reconnect error
   char io_text[LinkRuntime::kTextCapacity] = {};  // I/O thread: a fault text being built
@@ -253,6 +270,7 @@ struct DobotTcpLink::Impl {
   // The shared skeleton: fault latch, diagnostics, armed / connected flags, I/O thread.
   LinkRuntime rt;
 
+  int wake_fd = -1;  // eventfd: write() -> I/O thread (see wake())
   // Sockets: owned by init() before the I/O thread starts, then by the I/O thread only.
   int dash_fd = -1;
   int motion_fd = -1;
@@ -610,16 +628,25 @@ struct DobotTcpLink::Impl {
         disconnect(LinkFault::kLinkLost, io_text);
         continue;
       }
-      std::array<pollfd, 3> fds{};
+      std::array<pollfd, 4> fds{};
       nfds_t count = 0;
       fds[count++] = pollfd{fb_fd, POLLIN, 0};
       fds[count++] =
           pollfd{dash_fd, static_cast<short>(POLLIN | (dash_tx.len > 0 ? POLLOUT : 0)), 0};
+      const nfds_t motion_at = count;
       if (motion_fd >= 0) {
         fds[count++] =
             pollfd{motion_fd, static_cast<short>(POLLIN | (motion_tx.len > 0 ? POLLOUT : 0)), 0};
       }
+      const nfds_t wake_at = count;
+      if (wake_fd >= 0) {
+        fds[count++] = pollfd{wake_fd, POLLIN, 0};
+      }
       const int rc = ::ppoll(fds.data(), count, &poll_ts, nullptr);
+      if (wake_fd >= 0 && (fds[wake_at].revents & POLLIN) != 0) {
+        std::uint64_t wakes = 0;
+        (void)!::read(wake_fd, &wakes, sizeof wakes);  // drain; the command is in the slot
+      }
       if (rc < 0 && errno != EINTR) {
         std::snprintf(io_text, sizeof(io_text), "poll: %s", std::strerror(errno));
         disconnect(LinkFault::kLinkLost, io_text);
@@ -638,9 +665,9 @@ struct DobotTcpLink::Impl {
         lost = "dashboard connection failed";
       }
       if (lost == nullptr && motion_fd >= 0) {
-        if ((fds[2].revents & POLLIN) != 0 && !read_replies(motion_fd, motion_framer)) {
+        if ((fds[motion_at].revents & POLLIN) != 0 && !read_replies(motion_fd, motion_framer)) {
           lost = "motion connection closed by the controller";
-        } else if ((fds[2].revents & (POLLERR | POLLHUP | POLLNVAL)) != 0) {
+        } else if ((fds[motion_at].revents & (POLLERR | POLLHUP | POLLNVAL)) != 0) {
           lost = "motion connection failed";
         }
       }
@@ -1020,6 +1047,7 @@ DeviceStatus DobotTcpLink::write(const ServoCommand& cmd) noexcept {
     }
   }
   m.commands.publish(cmd);  // sent (and stamped) by the I/O thread: read() reports it
+  m.wake();
   return DeviceStatus::kOk;
 }
 
