@@ -122,7 +122,7 @@ TEST_CASE("a duplicated key or a model_file directory exits 2 with file:line", "
 }
 
 TEST_CASE(
-    "shaping.arithmetic q16 runs every mode, path included; a path value it cannot hold exits 2",
+    "shaping.arithmetic q16 runs every mode, path included, a path value it cannot hold exits 2",
     "[cli]") {
   const std::string config = write_file("q16.yaml", "shaping:\n  arithmetic: q16\n");
   for (const char* mode : {"path", "paper"}) {
