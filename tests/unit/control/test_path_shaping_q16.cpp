@@ -21,6 +21,7 @@
 #include "control/path_shaping_q16.hpp"
 #include "control/q16.hpp"
 #include "estimation/beta.hpp"
+#include "study_patterns_q16.hpp"
 
 namespace {
 
@@ -47,38 +48,12 @@ q16_t m_to_cm(double m) {
   return q16::from_double(m * kCm);
 }
 
-// The study patterns' stick input (Q16 integers, tests/unit/control/data/study_patterns_q16.txt;
-// tests/functional/test_q16_core.cpp checks it is the study's input).
-struct StudyPattern {
-  std::string id;
-  std::vector<std::pair<q16_t, q16_t>> stick;
-};
+// The study patterns' stick input (tests/support/study_patterns_q16.hpp).
+using StudyPattern = cr10::test::StudyPatternQ16;
 
 std::vector<StudyPattern> study_patterns() {
-  std::ifstream f(std::string(CR10_SOURCE_DIR) + "/tests/unit/control/data/study_patterns_q16.txt");
-  std::vector<StudyPattern> out;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') {
-      continue;
-    }
-    std::istringstream ss(line);
-    if (line.rfind("pattern ", 0) == 0) {
-      std::string word;
-      StudyPattern p;
-      ss >> word >> p.id;
-      out.push_back(std::move(p));
-      continue;
-    }
-    long long vx = 0;
-    long long vy = 0;
-    ss >> vx >> vy;
-    if (!ss || out.empty()) {
-      return {};
-    }
-    out.back().stick.emplace_back(static_cast<q16_t>(vx), static_cast<q16_t>(vy));
-  }
-  return out;
+  return cr10::test::load_study_patterns_q16(std::string(CR10_SOURCE_DIR) +
+                                             "/tests/unit/control/data/study_patterns_q16.txt");
 }
 
 // The core's path parameters at its defaults (speed_max capped at the TCP cap, 0.25 m/s).

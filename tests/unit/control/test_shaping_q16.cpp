@@ -17,6 +17,7 @@
 #include "control/shaping.hpp"
 #include "control/shaping_q16.hpp"
 #include "control/signal_ranges.hpp"
+#include "study_patterns_q16.hpp"
 
 namespace {
 
@@ -95,42 +96,22 @@ std::vector<Sample> sine(double seconds) {
   return out;
 }
 
-// The ten study patterns (Ellipse 1-3, Infinity 1-3, Sinusoidal 1-3, Arbitrary 1: the scripted
-// operators of analysis::paper_motion_set() with their tremor and pace variation, and the human
-// scribble session) as the core samples their stick every 8 ms, in Q16.16. A fixture, so that
-// this test links nothing but control; tests/functional/test_q16_core.cpp checks that it is the
-// study's input and regenerates it.
+// The ten study patterns' stick input (tests/support/study_patterns_q16.hpp), as doubles.
 struct StudyPattern {
   std::string id;
   std::vector<Sample> in;  // Q16 values, exactly representable in double
 };
 
 std::vector<StudyPattern> study_patterns() {
-  std::ifstream f(std::string(CR10_SOURCE_DIR) + "/tests/unit/control/data/study_patterns_q16.txt");
   std::vector<StudyPattern> out;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') {
-      continue;
+  for (const cr10::test::StudyPatternQ16& p : cr10::test::load_study_patterns_q16(
+           std::string(CR10_SOURCE_DIR) + "/tests/unit/control/data/study_patterns_q16.txt")) {
+    StudyPattern d;
+    d.id = p.id;
+    for (const auto& [vx, vy] : p.stick) {
+      d.in.push_back({q16::to_double(vx), q16::to_double(vy)});
     }
-    std::istringstream ss(line);
-    if (line.rfind("pattern ", 0) == 0) {
-      std::string word;
-      StudyPattern p;
-      std::size_t rows = 0;
-      ss >> word >> p.id >> rows;
-      p.in.reserve(rows);
-      out.push_back(std::move(p));
-      continue;
-    }
-    long long vx = 0;
-    long long vy = 0;
-    ss >> vx >> vy;
-    if (!ss || out.empty()) {
-      return {};  // malformed: the caller's REQUIREs fail
-    }
-    out.back().in.push_back(
-        {q16::to_double(static_cast<q16_t>(vx)), q16::to_double(static_cast<q16_t>(vy))});
+    out.push_back(std::move(d));
   }
   return out;
 }
