@@ -132,6 +132,17 @@ CoreRun run_pattern(const cr10::analysis::MotionSpec& spec, ShapingMode mode,
   return r;
 }
 
+//! A float and a q16 run of one pattern: both moved (ACTIVE ticks), neither ended in FAULT, the
+//! q16 one never faulted numeric, and both have an executed beta.
+void check_clean_pair(const CoreRun& f, const CoreRun& q, std::size_t active) {
+  CHECK(active > 300);
+  CHECK(f.summary.final_state != CoreState::kFault);
+  CHECK(q.summary.final_state != CoreState::kFault);
+  CHECK((q.summary.fault_causes_seen & cr10::firmware::kFaultNumeric) == 0U);
+  REQUIRE(f.summary.beta_ok);
+  REQUIRE(q.summary.beta_ok);
+}
+
 //! The stick stream of a study pattern as the core samples it in lockstep (one read per 8 ms
 //! tick from the first), converted to Q16.16 as the tick converts it, while the source lasts.
 std::vector<std::pair<ctl::q16_t, ctl::q16_t>> study_stick_q16(
@@ -370,12 +381,7 @@ TEST_CASE("arithmetic q16 matches float on the whole core for every study patter
                    << q.summary.beta << " diff " << db << " max|dv| " << max_dv << " (start "
                    << max_dv_start << ") m/s max|dp| " << max_dp * 1e3 << " mm, dp/bound "
                    << max_dp_ratio);
-      CHECK(active > 300);
-      CHECK(f.summary.final_state != CoreState::kFault);
-      CHECK(q.summary.final_state != CoreState::kFault);
-      CHECK((q.summary.fault_causes_seen & cr10::firmware::kFaultNumeric) == 0U);
-      REQUIRE(f.summary.beta_ok);
-      REQUIRE(q.summary.beta_ok);
+      check_clean_pair(f, q, active);
       CHECK(max_dv <= v_tol);
       CHECK(max_dv_start <= v_tol_start);
       if (spec.quick) {
@@ -432,12 +438,7 @@ TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every
     WARN(spec.id << " path beta float " << f.summary.beta << " q16 " << q.summary.beta << " diff "
                  << db << " (float with k_pos*(1+1e-9): " << db_control << "), max |dv| " << max_dv
                  << " m/s, max |dp| " << max_dp * 1e3 << " mm");
-    CHECK(active > 300);
-    CHECK(f.summary.final_state != CoreState::kFault);
-    CHECK(q.summary.final_state != CoreState::kFault);
-    CHECK((q.summary.fault_causes_seen & cr10::firmware::kFaultNumeric) == 0U);
-    REQUIRE(f.summary.beta_ok);
-    REQUIRE(q.summary.beta_ok);
+    check_clean_pair(f, q, active);
     CHECK(max_dv > 0.0);  // the two runs did use different shapers
     if (spec.quick) {
       CHECK(std::abs(db) <= 0.005);
