@@ -366,7 +366,9 @@ TEST_CASE("Q16 path shaper on fuzzed operator input: bounded, never ahead, no ov
   std::size_t strokes = 0;
   double worst = 0.0;
   cr10::test::AllocationScope scope;
-  for (long k = 0; k < 500000; ++k) {
+  // 5e5 ticks (about 3.5 s in Release); the sanitizer and Debug builds run 1e5.
+  constexpr long kTicks = CR10_SLOW_BUILD != 0 ? 100000 : 500000;
+  for (long k = 0; k < kTicks; ++k) {
     if (--hold <= 0) {
       const double pick = u(rng);
       hold = 1 + static_cast<long>(u(rng) * 100.0);
@@ -429,8 +431,8 @@ TEST_CASE("Q16 path shaper on fuzzed operator input: bounded, never ahead, no ov
   CHECK(bad_output == 0u);
   CHECK(ahead == 0u);
   CHECK(over_lag == 0u);
-  CHECK(strokes > 500u);
-  CHECK(rejected > 200u);
+  CHECK(strokes > static_cast<std::size_t>(kTicks / 1000));   // 782 in 5e5
+  CHECK(rejected > static_cast<std::size_t>(kTicks / 2500));  // 555 in 5e5
 }
 
 TEST_CASE("Q16 path shaper: a stored value beyond Q16.16 gives kPathOverflow and a zero command",
