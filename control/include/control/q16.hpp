@@ -117,7 +117,8 @@ class Acc {
     }
     return x;
   }
-  [[nodiscard]] static constexpr std::int64_t sat_flag(std::int64_t bound) noexcept {
+  //! Sets the saturation flag and returns bound (never a constant expression, so not constexpr).
+  [[nodiscard]] static std::int64_t sat_flag(std::int64_t bound) noexcept {
     t_saturated = true;
     return bound;
   }
