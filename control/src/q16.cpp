@@ -242,10 +242,6 @@ Acc hypot(Acc x, Acc y) noexcept {
   return Acc::from_raw(static_cast<std::int64_t>(isqrt(ax * ax + ay * ay) << k));  // < 2^63
 }
 
-Acc atan2_upper(Acc y, Acc x) noexcept {
-  return from_q30(cordic_atan2_q30(static_cast<std::int64_t>(magnitude(y)), x.raw()));
-}
-
 Acc turn_angle(Acc ux, Acc uy, Acc wx, Acc wy) noexcept {
   // Scale the chords alike until every component is below 2^30, so that the products (< 2^60)
   // and their sums fit int64; the angle does not change.

@@ -187,9 +187,6 @@ class Acc {
 inline Acc& operator+=(Acc& a, Acc b) noexcept {
   return a = a + b;
 }
-inline Acc& operator-=(Acc& a, Acc b) noexcept {
-  return a = a - b;
-}
 
 constexpr Fix::Fix(Acc a) noexcept {
   constexpr std::int64_t kMax = 0x7FFFFFFF;
@@ -215,13 +212,11 @@ constexpr Fix::Fix(Acc a) noexcept {
 [[nodiscard]] Acc cbrt(Acc a) noexcept;
 //! sqrt(x^2 + y^2), floor to 2^-16, without intermediate overflow.
 [[nodiscard]] Acc hypot(Acc x, Acc y) noexcept;
-//! atan2(y, x) in [0, pi] for y >= 0 (the turning angle between two vectors, from their cross
-//! and dot products), by 30-step CORDIC on 64-bit integers: error below 2^-16 rad plus the
-//! rounding of the result, against 0.01 rad measured for libfixmath's fix16_atan2, which would
-//! be twice the curvature clamp's floor over the path shaper's window. y < 0 is taken as |y|.
-[[nodiscard]] Acc atan2_upper(Acc y, Acc x) noexcept;
 //! The turning angle in [0, pi] from the chord u to the chord w: atan2(|u x w|, u . w), the
-//! products exact in 128 bits.
+//! products exact in 64 bits (the chords scaled below 2^30 first), by 31-step CORDIC with an
+//! atan(2^-i) table at 2^-30 rad: error below 2^-16 rad plus the rounding of the result, against
+//! 0.01 rad measured for libfixmath's fix16_atan2, which would be twice the curvature clamp's
+//! floor over the path shaper's window.
 [[nodiscard]] Acc turn_angle(Acc ux, Acc uy, Acc wx, Acc wy) noexcept;
 //! floor(a) as an integer (a >= 0 expected).
 [[nodiscard]] constexpr std::int64_t floor_int(Acc a) noexcept {
