@@ -38,6 +38,9 @@ const char* PathParams::validate() const noexcept {
   if (!in_range(lag_max_s, 1e-3, 2.0)) {
     return "lag_max_s: must be in [0.001, 2] s";
   }
+  if (!in_range(smoothing_s, 0.0, 0.2)) {
+    return "smoothing_s: must be in [0, 0.2] s";
+  }
   if (!in_range(window_m, 4.0 * kH, kPathWindowLimitM)) {
     return "window_m: must be in [0.002, 0.05] m";
   }
@@ -120,7 +123,8 @@ const char* PathParams::validate() const noexcept {
   if (!(step_m <= kPathStepLimitM)) {
     return "input_limit_mps: input_limit_mps * sqrt(2) * dt_max_s must be <= 0.1 m";
   }
-  const double needed = (lag_max_m + window_m + step_m) / kH + 4.0;
+  const double needed =
+      (lag_max_m + window_m + step_m) / kH + 2.0 * static_cast<double>(kPathSmoothMaxSamples) + 4.0;
   if (!(needed <= static_cast<double>(kPathBufferCapacity))) {
     return "lag_max_m: lag_max_m + window_m + one tick of travel exceed kPathBufferCapacity";
   }

@@ -59,6 +59,12 @@ void BasicPathShaper<A>::cache_params() noexcept {
   const auto any = [](double x) { return A::from_double(x); };
   half_window_samples_ = std::max<std::size_t>(
       2, static_cast<std::size_t>(std::lround(0.5 * p.window_m / kPathSampleSpacingM)));
+  // The smoothing and the curvature are final this far behind the operator point: keep that
+  // inside half the lag bound, so the law has room to run behind it.
+  const long long lag_half = std::lround(0.5 * p.lag_max_m / kPathSampleSpacingM);
+  smooth_cap_samples_ = static_cast<std::size_t>(
+      std::clamp<long long>(lag_half - static_cast<long long>(half_window_samples_), 0,
+                            static_cast<long long>(kPathSmoothMaxSamples)));
   c_.h = len(kPathSampleSpacingM);
   c_.lag_max = len(p.lag_max_m);
   c_.lag_max_s = any(p.lag_max_s);
@@ -85,6 +91,7 @@ void BasicPathShaper<A>::cache_params() noexcept {
   c_.dt_max = any(p.dt_max_s);
   c_.finish_distance = len(path_detail::kFinishDistanceM);
   c_.finish_speed = len(path_detail::kFinishSpeedMps);
+  c_.smooth_s = any(p.smoothing_s);
   const double c13_hi = std::cbrt(p.curvature_max_per_m / L);
   c13_ref_ = any(std::cbrt(p.curvature_ref_per_m / L));
   c13_lo_ = any(std::cbrt(p.curvature_min_per_m / L));
@@ -185,7 +192,7 @@ void BasicPathShaper<A>::push_sample(Num x_m, Num y_m, Num s_m, Num t_s) noexcep
     --count_;
   }
   Sample& n = buf_[(first_ + count_) % kPathBufferCapacity];
-  n = Sample{x_m, y_m, s_m, t_s, Num(Acc(-1)), false};
+  n = Sample{x_m, y_m, s_m, t_s, Num(Acc(-1)), x_m, y_m, false, false};
   ++count_;
 }
 
@@ -218,20 +225,96 @@ auto BasicPathShaper<A>::sample_c13(std::size_t i, Acc neutral) const noexcept -
 }
 
 template <class A>
+void BasicPathShaper<A>::smooth_open() noexcept {
+  // Samples whose smoothing window is not complete yet, recomputed with what is known, oldest
+  // first. The window of sample i is symmetric, +-m samples with triangular weights m+1-|j|
+  // (relative to the sample itself): the largest m, at most the cap and the samples there are
+  // on either side, whose ends lie within 2*smoothing_s of operator time. So it spans
+  // smoothing_s of the operator's own travel each side, and it shrinks towards the head and the
+  // stroke's start, which stay exact. Final once m no longer depends on samples still to come
+  // (m below the samples ahead, or at the cap) and the sample before is final, so the final
+  // samples are a prefix of the buffer.
+  const std::size_t last = count_ - 1;
+  const Acc span = 2 * Acc(c_.smooth_s);
+  std::size_t first_open = count_;
+  while (first_open > 0 && !at(first_open - 1).smooth_final) {
+    --first_open;
+  }
+  for (std::size_t i = first_open; i < count_; ++i) {
+    Sample& si = at(i);
+    const std::size_t ahead = last - i;
+    const std::size_t m_max = std::min({smooth_cap_samples_, i, ahead});
+    std::size_t m = m_max;
+    while (m > 0 && Acc(at(i + m).t_s) - at(i - m).t_s > span) {
+      --m;
+    }
+    // The width between m and m+1 samples where 2*smoothing_s falls between their time spans,
+    // so the window, and the smoothed point, change continuously along the path.
+    Acc frac = 0;
+    if (m < m_max) {
+      const Acc span0 = Acc(at(i + m).t_s) - at(i - m).t_s;
+      const Acc span1 = Acc(at(i + m + 1).t_s) - at(i - m - 1).t_s;  // > span >= span0
+      frac = std::clamp<Acc>((span - span0) / (span1 - span0), 0, 1);
+    }
+    si.smooth_final = (m < ahead || m == smooth_cap_samples_) && (i == 0 || at(i - 1).smooth_final);
+    // A chord much shorter than its arc: the window spans a sharp turn or a cusp. Narrow it
+    // there, so the smoothing neither rounds the turn nor cuts the cusp's tip.
+    while (m > 0) {
+      const Acc cx = Acc(at(i + m).x_m) - at(i - m).x_m;
+      const Acc cy = Acc(at(i + m).y_m) - at(i - m).y_m;
+      const Acc arc = Acc(static_cast<long long>(2 * m)) * c_.h;
+      if (A::hypot(cx, cy) >= A::lit(path_detail::kFoldChordRatio) * arc) {
+        break;
+      }
+      --m;
+      frac = 0;
+    }
+    // Triangle of half-width m: sum_j (m+1-j) d_j / (m+1)^2 with d_j the two offsets at +-j;
+    // that of m+1 adds sum_{j<=m+1} d_j to the sum, over (m+2)^2.
+    Acc sx = 0;
+    Acc sy = 0;
+    Acc dx = 0;
+    Acc dy = 0;
+    for (std::size_t j = 1; j <= m; ++j) {
+      const Acc w = Acc(static_cast<long long>(m + 1 - j));
+      const Acc ox = (Acc(at(i - j).x_m) - si.x_m) + (Acc(at(i + j).x_m) - si.x_m);
+      const Acc oy = (Acc(at(i - j).y_m) - si.y_m) + (Acc(at(i + j).y_m) - si.y_m);
+      sx += w * ox;
+      sy += w * oy;
+      dx += ox;
+      dy += oy;
+    }
+    const Acc n0 = Acc(static_cast<long long>((m + 1) * (m + 1)));
+    Acc ex = sx / n0;
+    Acc ey = sy / n0;
+    if (frac > 0) {
+      const std::size_t j = m + 1;  // exists: m < m_max
+      dx += (Acc(at(i - j).x_m) - si.x_m) + (Acc(at(i + j).x_m) - si.x_m);
+      dy += (Acc(at(i - j).y_m) - si.y_m) + (Acc(at(i + j).y_m) - si.y_m);
+      const Acc n1 = Acc(static_cast<long long>((m + 2) * (m + 2)));
+      ex += frac * ((sx + dx) / n1 - ex);
+      ey += frac * ((sy + dy) / n1 - ey);
+    }
+    si.xs_m = Acc(si.x_m) + ex;
+    si.ys_m = Acc(si.y_m) + ey;
+  }
+}
+
+template <class A>
 void BasicPathShaper<A>::update_curvatures() noexcept {
   // Open estimates are the last half window of samples; recompute them with what is known.
   const std::size_t m_full = half_window_samples_;
   const std::size_t last = count_ - 1;
-  std::size_t i = count_;
-  while (i > 0) {
-    --i;
+  std::size_t first_open = count_;
+  while (first_open > 0 && !at(first_open - 1).final) {
+    --first_open;
+  }
+  for (std::size_t i = first_open; i < count_; ++i) {  // oldest first: the prefix rule
     Sample& si = at(i);
-    if (si.final) {
-      break;
-    }
     const std::size_t ahead = last - i;
     const std::size_t m = std::min({m_full, i, ahead});
-    si.final = ahead >= m_full;
+    // Final when its chords' ends are (and, so the final ones are a prefix, its predecessor).
+    si.final = ahead >= m_full && at(i + m_full).smooth_final && (i == 0 || at(i - 1).final);
     if (m < 2) {
       si.c13 = Acc(-1);
       continue;
@@ -239,10 +322,10 @@ void BasicPathShaper<A>::update_curvatures() noexcept {
     const bool closing = si.final;
     const Sample& sb = at(i - m);
     const Sample& sf = at(i + m);
-    const Acc ux = Acc(si.x_m) - sb.x_m;
-    const Acc uy = Acc(si.y_m) - sb.y_m;
-    const Acc wx = Acc(sf.x_m) - si.x_m;
-    const Acc wy = Acc(sf.y_m) - si.y_m;
+    const Acc ux = Acc(si.xs_m) - sb.xs_m;
+    const Acc uy = Acc(si.ys_m) - sb.ys_m;
+    const Acc wx = Acc(sf.xs_m) - si.xs_m;
+    const Acc wy = Acc(sf.ys_m) - si.ys_m;
     const Acc arc = Acc(static_cast<long long>(m)) * c_.h;
     Acc c = c_.c_max;
     // A chord much shorter than its arc: the path folds inside it (cusp, reversal).
@@ -298,22 +381,22 @@ void BasicPathShaper<A>::point_at(Acc s_m, Acc& x_m, Acc& y_m) const noexcept {
   if (s_m >= back.s_m) {
     const Acc span = Acc(s_op_m_) - back.s_m;  // [0, h)
     const Acc w = span > A::lit(1e-12) ? std::clamp<Acc>((s_m - back.s_m) / span, 0, 1) : 1;
-    x_m = back.x_m + w * (Acc(op_x_m_) - back.x_m);
-    y_m = back.y_m + w * (Acc(op_y_m_) - back.y_m);
+    x_m = back.xs_m + w * (Acc(op_x_m_) - back.xs_m);
+    y_m = back.ys_m + w * (Acc(op_y_m_) - back.ys_m);
     return;
   }
   const Acc f = (s_m - at(0).s_m) / c_.h;
   if (!(f > 0)) {
-    x_m = at(0).x_m;
-    y_m = at(0).y_m;
+    x_m = at(0).xs_m;
+    y_m = at(0).ys_m;
     return;
   }
   const auto i0 = std::min(static_cast<std::size_t>(A::floor_int(f)), count_ - 2);
   const Acc w = std::clamp<Acc>(f - Acc(static_cast<long long>(i0)), 0, 1);
   const Sample& a = at(i0);
   const Sample& b = at(i0 + 1);
-  x_m = a.x_m + w * (Acc(b.x_m) - a.x_m);
-  y_m = a.y_m + w * (Acc(b.y_m) - a.y_m);
+  x_m = a.xs_m + w * (Acc(b.xs_m) - a.xs_m);
+  y_m = a.ys_m + w * (Acc(b.ys_m) - a.ys_m);
 }
 
 template <class A>
@@ -337,10 +420,10 @@ auto BasicPathShaper<A>::op_time_at(Acc s_m) const noexcept -> Acc {
 }
 
 template <class A>
-bool BasicPathShaper<A>::time_wall(Acc& s_wall_m, Acc& v_wall_mps) const noexcept {
-  // Where the operator was lag_max_s of motion time ago, and how fast that point moves. Behind
-  // the oldest sample the wall is far behind the reference and does not act.
-  const Acc t_wall = Acc(t_op_s_) - c_.lag_max_s;
+bool BasicPathShaper<A>::time_wall(Acc age_s, Acc& s_wall_m, Acc& v_wall_mps) const noexcept {
+  // Where the operator was age_s of motion time ago, and how fast that point moves. Behind the
+  // oldest sample the wall is far behind the reference and does not act.
+  const Acc t_wall = Acc(t_op_s_) - age_s;
   if (count_ == 0 || Acc(at(0).t_s) > t_wall) {
     return false;
   }
@@ -485,6 +568,7 @@ auto BasicPathShaper<A>::step_impl(Num v_op_x_mps, Num v_op_y_mps, Num p_cmd_x_m
     v_op_mps_ = op_speed;
     speed_level_mps_ =
         Acc(speed_level_mps_) + (dt / (Acc(p.tau_k) + dt)) * (op_speed - Acc(speed_level_mps_));
+    smooth_open();
     update_curvatures();
   } else {
     finishing_ = true;
@@ -590,7 +674,7 @@ auto BasicPathShaper<A>::step_impl(Num v_op_x_mps, Num v_op_y_mps, Num p_cmd_x_m
   Acc floor_s = -1;
   Acc s_wall = -A::highest();
   Acc v_wall = 0;
-  const bool has_wall = time_wall(s_wall, v_wall);
+  const bool has_wall = time_wall(p.lag_max_s, s_wall, v_wall);
   if (has_wall) {
     floor_s = v_wall - braking_speed(sigma - s_wall);
   }
@@ -610,6 +694,31 @@ auto BasicPathShaper<A>::step_impl(Num v_op_x_mps, Num v_op_y_mps, Num p_cmd_x_m
     v_target = cap_ahead;
     a_ff = braking_slope(lag_now) * (v_hat - v_mps_);
     out.flags |= kPathNotAhead;
+  }
+  // While the stick moves, the path's last samples are still open: a sample's smoothing is
+  // final once the operator has gone about smoothing_s past it, its curvature half a window
+  // later. The reference brakes against a wall that far behind the operator, plus half the
+  // window and 8 samples for the tracker's overshoot (so that C at the reference interpolates
+  // final samples); the wall moves with the point where the operator was smoothing_s ago. A soft
+  // wall: where it cannot hold, C is read from samples still open, which only costs accuracy. A
+  // centred stick closes the path.
+  if (moving) {
+    Acc s_open = s_op_m_;
+    Acc v_open = v_hat;
+    if (!(Acc(c_.smooth_s) > 0) || time_wall(c_.smooth_s, s_open, v_open)) {
+      const Acc to_known =
+          s_open - Acc(static_cast<long long>(half_window_samples_ + 8)) * p.h - sigma;
+      const Acc cap_known = v_open + braking_speed(to_known);
+      if (v_target > cap_known) {
+        v_target = std::max<Acc>(cap_known, 0);
+        a_ff = braking_slope(to_known) * (v_open - v_mps_);
+        out.flags |= kPathNotAhead;
+      }
+    } else {
+      v_target = 0;  // the stroke is younger than smoothing_s: nothing of it is final yet
+      a_ff = 0;
+      out.flags |= kPathNotAhead;
+    }
   }
   if (v_target > cap_normal) {
     v_target = cap_normal;
@@ -723,10 +832,11 @@ auto BasicPathShaper<A>::step_impl(Num v_op_x_mps, Num v_op_y_mps, Num p_cmd_x_m
     return out;
   }
 
-  // Drop samples the reference no longer needs (a window behind it), then keep arc and time
-  // bounded.
+  // Drop samples neither the reference (a curvature window behind it) nor the smoothing of the
+  // open samples (a whole kernel behind the oldest) needs, then keep arc and time bounded.
   const Acc keep_from =
-      Acc(sigma_m_) - 2 * Acc(static_cast<long long>(half_window_samples_ + 1)) * p.h;
+      std::min<Acc>(Acc(sigma_m_) - 2 * Acc(static_cast<long long>(half_window_samples_ + 1)) * p.h,
+                    Acc(s_op_m_) - 2 * Acc(static_cast<long long>(smooth_cap_samples_ + 1)) * p.h);
   while (count_ > 2 && Acc(at(1).s_m) < keep_from) {
     first_ = (first_ + 1) % kPathBufferCapacity;
     --count_;

@@ -400,16 +400,20 @@ TEST_CASE("arithmetic q16 matches float on the whole core for every study patter
 TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every study pattern",
           "[q16_core][study][path]") {
   // The Q16.16 path shaper (control/path_shaping_q16.hpp) in the tick, through app::run_session
-  // as cr10-study runs the patterns. Executed beta within 0.005 on the steady operators (the
-  // quick set, Ellipse 1 the must-show). On the others the float law itself is not continuous
-  // at the tick: its jerk-limited speed tracker, and the joint limiter, amplify any change of
-  // the input (docs/numerics.md). The control run shows how far: float again with the position
-  // gain changed by 1e-9. The Q16 beta must lie within 1.5 times the largest control difference
-  // of those patterns (at least kNoisyBetaTol). On every pattern: no fault and both runs active
-  // on the same ticks (the lag bound on every tick of the Q16 shaper: test_path_shaping_q16).
+  // as cr10-study runs the patterns. The control run shows how well the float law is
+  // conditioned: float again with the position gain changed by 1e-9. Since the path is
+  // smoothed, every pattern but the scribble is well conditioned (beta moves by less than 1e-6);
+  // there the executed beta of Q16 is within 0.005 of float on Ellipse 1 (the must-show) and
+  // within 0.01 on the others (the quantization moves the reference along the path by up to
+  // 2 mm over a session: the lag has no restoring force between its bounds). On the scribble the
+  // Q16 beta must lie within 1.5 times the control's difference (at least kNoisyBetaTol). On
+  // every pattern: no fault and both runs active on the same ticks (the lag bound on every tick
+  // of the Q16 shaper: test_path_shaping_q16).
   constexpr double kNoisyBetaTol = 0.025;
+  constexpr double kBetaTol = 0.01;
   std::vector<double> noisy_db;
   double control_max = 0.0;
+  std::size_t well_conditioned = 0;
   for (const cr10::analysis::MotionSpec& spec : cr10::analysis::paper_motion_set()) {
     if (CR10_SLOW_BUILD != 0 && !spec.quick) {
       continue;
@@ -441,8 +445,14 @@ TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every
     check_clean_pair(f, q, active);
     CHECK(max_dv > 0.0);  // the two runs did use different shapers
     if (spec.quick) {
-      CHECK(std::abs(db) <= 0.005);
       CHECK(std::abs(db_control) < 1e-6);  // the steady operators are well conditioned
+    }
+    if (std::string(spec.id) == "ellipse-1") {
+      CHECK(std::abs(db) <= 0.005);
+    }
+    if (std::abs(db_control) < 1e-6) {
+      ++well_conditioned;
+      CHECK(std::abs(db) <= kBetaTol);
     } else {
       noisy_db.push_back(db);
       control_max = std::max(control_max, std::abs(db_control));
@@ -453,6 +463,9 @@ TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every
                                                                  << bound);
   for (const double db : noisy_db) {
     CHECK(std::abs(db) <= bound);
+  }
+  if (CR10_SLOW_BUILD == 0) {
+    CHECK(well_conditioned >= 9u);
   }
 }
 

@@ -24,13 +24,16 @@ inline constexpr double kPathLagLimitM = 0.2;
 inline constexpr double kPathWindowLimitM = 0.05;
 //! Largest operator travel in one tick that validate() accepts, input_limit_mps*dt_max_s [m].
 inline constexpr double kPathStepLimitM = 0.1;
+//! Largest smoothing half-width of the buffered path [samples] (PathParams::smoothing_s is
+//! clamped to it): 32 mm at the sample spacing.
+inline constexpr std::size_t kPathSmoothMaxSamples = 64;
 //! Buffer capacity [samples]: the largest lag, the largest window behind the reference (half
 //! for the curvature at the reference, half for the samples whose estimate is still open), one
 //! tick of the largest operator travel, at the sample spacing, plus 8 spare samples.
 inline constexpr std::size_t kPathBufferCapacity =
     static_cast<std::size_t>((kPathLagLimitM + kPathWindowLimitM + kPathStepLimitM) /
                              kPathSampleSpacingM) +
-    8;
+    2 * kPathSmoothMaxSamples + 8;
 
 //! Lowest share of a parameter's bound that an arm capability can set (set_arm_capability) [-]:
 //! keeps every braking curve's divisor away from zero.
@@ -76,26 +79,38 @@ enum PathFlag : std::uint32_t {
 //! Parameters of the path shaper. Defaults are the product defaults; validate() checks the ranges
 //! of the configuration's `path` table (docs/configuration.md), closed intervals.
 //!
-//! Lag defaults: 75 mm and 0.47 s (75 mm at the study's 0.16 m/s), chosen from the scripted
-//! study's lag sweep in docs/evaluation.md ("Mode path: lag against beta"), with the reference
-//! planning within the arm's capability: the smallest bound past which no pattern's beta improves
-//! (Ellipse 1 -0.234 at 50 mm, -0.290 at 60, -0.306 from 75 mm on), with the path kept on all ten
-//! patterns and the completion time within lag_max_s + 0.1 s of direct's; the stop after a
-//! centred stick (at most the lag plus braking) stays short.
+//! Lag defaults: 100 mm and 0.625 s (100 mm at the study's 0.16 m/s), chosen from the scripted
+//! study's lag sweep in docs/evaluation.md ("Mode path: lag against beta"), with the path
+//! smoothed and the reference planning within the arm's capability: the smallest bound past
+//! which the mean beta of the ten patterns gains less than 0.005 (-0.238 at 75 mm, -0.253 at
+//! 100, -0.257 at 150 and 200), with the path kept on all ten patterns and the completion time
+//! within lag_max_s + 0.1 s of direct's; the stop after a centred stick (at most the lag plus
+//! braking) stays short.
 struct PathParams {
   //! Speed plan along the path. kBareLaw: measured closer to -1/3 than kHorizon at 50 mm/0.3 s
   //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
   PathPlan plan = PathPlan::kBareLaw;
   //! Reference never more than this arc length behind the operator point [m], [1e-4, 0.2].
-  double lag_max_m = 0.075;
+  double lag_max_m = 0.1;
   //! ... nor more than this operator-motion time behind [s], [1e-3, 2]: the reference is at most
   //! where the operator was lag_max_s of stick motion ago. A centred stick stops that clock, so
   //! finishing the buffer after a stop is bounded by lag_max_m and the braking, not by this.
-  double lag_max_s = 0.47;
+  double lag_max_s = 0.625;
   //! Arc-length window of the curvature estimate [m], [4 * sample spacing, 0.05]: the turning angle
   //! between the chords over window/2 behind and ahead of a sample, divided by window/2 (exact on
   //! a circle). Smaller than the tightest study radius (7 mm, sine peaks) times 1.5.
   double window_m = 0.01;
+  //! Tremor smoothing of the buffered path [s], [0, 0.2]; 0: off. The reference follows the
+  //! operator's path smoothed along the arc by a zero-phase triangular kernel that spans
+  //! smoothing_s of the operator's own motion time on either side (a fractional number of
+  //! samples, so it changes continuously along the path; at most kPathSmoothMaxSamples and half
+  //! the lag bound less window_m/2), narrowed at sharp turns and cusps. Its response to a wiggle
+  //! of frequency f in the operator's time is about sinc^2(pi*f*smoothing_s): at 0.08 s the
+  //! 8-12 Hz physiological tremor falls to 20 % (8 Hz) ... 0.2 % (12 Hz), the study's shapes
+  //! (curvature cycles of 0.2-1 Hz) pass within 2 %. The cost is the open end of the path: the
+  //! last smoothing_s of the operator's travel (plus window_m/2) is not final while the stick
+  //! moves, and the reference stays behind it. 0.08 s: docs/evaluation.md ("Mode path").
+  double smoothing_s = 0.08;
   double speed_max_mps = 0.3;   //!< tangential speed cap of the reference [m/s], [1e-3, 2]
   double accel_max_mps2 = 3.0;  //!< tangential acceleration bound [m/s^2], [1e-3, 50]
   double jerk_max_mps3 = 60.0;  //!< tangential jerk bound [m/s^3], [1e-3, 5000]
@@ -138,7 +153,7 @@ struct PathParams {
   double dt_max_s = 0.05;
 
   //! Checks every field, and that the buffer (kPathBufferCapacity) holds lag_max_m plus a window
-  //! plus one tick of travel at input_limit_mps*dt_max_s.
+  //! plus one tick of travel at input_limit_mps*dt_max_s plus the widest smoothing span.
   //! @return nullptr if valid, else a static string naming the field.
   [[nodiscard]] const char* validate() const noexcept;
 };
@@ -206,8 +221,11 @@ using PathOutput = BasicPathOutput<PathArithDouble>;
 //!
 //! Per tick: a stroke starts when |v_op| leaves the deadband while idle; the buffer then starts at
 //! p_cmd. While moving, p_op += v_op*dt and the polyline is resampled every kPathSampleSpacingM of
-//! arc, each sample stamped with the operator-motion time. C at each sample is the chord turning
-//! angle over +-window/2 (fewer samples near the ends). The reference speed target is
+//! arc, each sample stamped with the operator-motion time. The reference's path is that polyline
+//! smoothed along the arc (smoothing_s: a zero-phase triangular kernel that removes the
+//! operator's 8-12 Hz tremor, narrowed at sharp turns and cusps and towards both ends of the
+//! stroke, which stay exact). C at each sample is the chord turning angle of the smoothed path
+//! over +-window/2 (fewer samples near the ends). The reference speed target is
 //! K*C(sigma)^(-1/3), K = sum(C^(1/3) ds)/sum(dt) over the operator's recent path (so the law's
 //! time over a path is the operator's: completion time kept, and an operator who follows the law
 //! already is reproduced), adjusted by the plan; then the guards, each a
@@ -280,10 +298,13 @@ class BasicPathShaper {
   struct Sample {
     Num x_m;  //!< position [m], |.| <= position_limit_m + lag
     Num y_m;
-    Num s_m;     //!< arc position [m], [0, kArcRebase + lag]
-    Num t_s;     //!< operator-motion time at this point [s], [0, kTimeRebase]
-    Num c13;     //!< C^(1/3) of the clamped curvature [m^(-1/3)], or -1 if unknown
-    bool final;  //!< c13 computed with the full window
+    Num s_m;   //!< arc position [m], [0, kArcRebase + lag]
+    Num t_s;   //!< operator-motion time at this point [s], [0, kTimeRebase]
+    Num c13;   //!< C^(1/3) of the clamped curvature [m^(-1/3)], or -1 if unknown
+    Num xs_m;  //!< smoothed position [m] (the reference's path), |.| as x_m
+    Num ys_m;
+    bool final;         //!< c13 computed with the full window
+    bool smooth_final;  //!< xs, ys computed with the full smoothing window
   };
   //! The parameters in the arithmetic (cache_params), lengths in its unit.
   struct Cached {
@@ -295,6 +316,7 @@ class BasicPathShaper {
     Num k_max;  //!< speed_max * c13_hi: the clamp of K
     Num k_big;  //!< a K past every speed cap (horizon plan bounds)
     Num finish_distance, finish_speed;
+    Num smooth_s;  //!< smoothing_s
   };
 
   Output step_impl(Num v_op_x, Num v_op_y, Num p_cmd_x, Num p_cmd_y, Num dt_in) noexcept;
@@ -304,6 +326,7 @@ class BasicPathShaper {
   void push_operator(Num x_m, Num y_m, Acc ds_m, Acc t0_s, Acc t1_s) noexcept;
   void push_sample(Num x_m, Num y_m, Num s_m, Num t_s) noexcept;
   void update_curvatures() noexcept;
+  void smooth_open() noexcept;
   void rebase() noexcept;
   [[nodiscard]] const Sample& at(std::size_t i) const noexcept;  // i: 0 = oldest
   [[nodiscard]] Sample& at(std::size_t i) noexcept;
@@ -311,7 +334,7 @@ class BasicPathShaper {
   [[nodiscard]] Acc c13_at(Acc s_m, Acc neutral) const noexcept;
   void point_at(Acc s_m, Acc& x_m, Acc& y_m) const noexcept;
   [[nodiscard]] Acc op_time_at(Acc s_m) const noexcept;
-  [[nodiscard]] bool time_wall(Acc& s_wall_m, Acc& v_wall_mps) const noexcept;
+  [[nodiscard]] bool time_wall(Acc age_s, Acc& s_wall_m, Acc& v_wall_mps) const noexcept;
   [[nodiscard]] Acc braking_speed(Acc d_m) const noexcept;
   [[nodiscard]] Acc braking_slope(Acc d_m) const noexcept;
 
@@ -322,8 +345,11 @@ class BasicPathShaper {
   std::size_t first_ = 0;                 //!< ring index of the oldest sample, [0, capacity)
   std::size_t count_ = 0;                 //!< samples held, [0, capacity]
   std::size_t half_window_samples_ = 10;  //!< window_m/2 in samples, [2, 50]
-  Num a_brake_mps2_{};                    //!< a_b = brake_fraction*accel bound [m/s^2]
-  Num brake_c_mps_{};                     //!< c of the braking curve [m/s], [0, 1e3]
+  //! Largest smoothing half-width: half the lag bound less half the curvature window, at most
+  //! kPathSmoothMaxSamples [samples].
+  std::size_t smooth_cap_samples_ = 0;
+  Num a_brake_mps2_{};  //!< a_b = brake_fraction*accel bound [m/s^2]
+  Num brake_c_mps_{};   //!< c of the braking curve [m/s], [0, 1e3]
   //! Bounds of this tick: min(parameter, arm capability), >= kPathCapabilityFloor * parameter.
   Num accel_eff_mps2_{};         //!< tangential acceleration [m/s^2]
   Num accel_normal_eff_mps2_{};  //!< normal acceleration [m/s^2]

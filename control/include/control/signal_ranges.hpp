@@ -168,9 +168,9 @@ inline constexpr std::array<SignalRange, kSignalCount> kSignalRanges = {{
     {Signal::kQCmd, "q_cmd", "rad", -kQMaxRad, kQMaxRad, "TickRecord::q_cmd_rad",
      "braking envelope to each position limit (per joint; joint3 +-2.861)", "-"},
     {Signal::kPathLag, "lag_m = s_op - sigma", "m", 0.0, kPath.lag_max_m, "TickRecord::lag_m",
-     "lag_max_m wall (braking floor) + hard clamp (kPathPositionClamped)", "Fix, cm (7.5)"},
+     "lag_max_m wall (braking floor) + hard clamp (kPathPositionClamped)", "Fix, cm (10)"},
     {Signal::kPathLagTime, "lag_s", "s", 0.0, kPath.lag_max_s, "TickRecord::lag_s",
-     "lag_max_s wall + hard clamp", "Fix (0.47)"},
+     "lag_max_s wall + hard clamp", "Fix (0.625)"},
     {Signal::kPathSigma, "sigma (ref_s_m)", "m", 0.0, 1000.0 + kPathStepLimitM,
      "TickRecord::ref_s_m", "rebased past 1000 m; sigma <= s_op",
      "Fix, cm, rebased past 1e4 cm (100 m)"},
@@ -226,7 +226,7 @@ inline constexpr const char* kQ16Hpp = "control/include/control/q16.hpp";
 inline constexpr const char* kPathHpp = "control/include/control/path_shaping.hpp";
 inline constexpr const char* kPathQ16Hpp = "control/include/control/path_shaping_q16.hpp";
 
-inline constexpr std::array<Division, 78> kDivisions = {{
+inline constexpr std::array<Division, 82> kDivisions = {{
     // Shaper<T> (float and double).
     {kShapingCpp, "T(1) / std::sqrt(params_.curvature_", 3,
      "curvature_ref, _max, _min >= curvature_min > 0 (validate); only with valid params"},
@@ -280,7 +280,7 @@ inline constexpr std::array<Division, 78> kDivisions = {{
     {kQ16Hpp, "operator/(Acc a, Acc b)", 1, "b == 0 returns saturated (flag) first"},
     {kQ16Hpp, "q = n / d", 1, "d = |b| > 0 (checked above)"},
     // PathShaper and PathShaperQ16 (mode path): validation, then the law.
-    {kPathCpp, "/ kH + 4.0", 1, "kH = kPathSampleSpacingM, a constant > 0"},
+    {kPathCpp, "step_m) / kH", 1, "kH = kPathSampleSpacingM, a constant > 0"},
     {kPathHpp, "kPathStepLimitM) /", 1, "constant kPathSampleSpacingM > 0 (compile time)"},
     {kPathHpp, "x * (num / den)", 1, "scale: only from cap_vector, where den = len > max_len > 0"},
     {kPathHpp, "den > 0.0 ? num / den : big", 1, "guarded: den > 0"},
@@ -291,12 +291,17 @@ inline constexpr std::array<Division, 78> kDivisions = {{
     {kPathQ16Cpp, "p.curvature_max_per_m / L", 1, "constant L = 100"},
     {kPathImpl, "per_metre / L", 1, "constant L (1 or 100)"},
     {kPathImpl, "0.5 * p.window_m / kPathSampleSpacingM", 1, "constant > 0"},
+    {kPathImpl, "0.5 * p.lag_max_m / kPathSampleSpacingM", 1, "constant > 0"},
     {kPathImpl, "_per_m / L)", 3, "constant L (1 or 100)"},
     {kPathImpl, "Acc(a_brake_mps2_) / Acc(c_.jerk_max)", 1,
      "jerk_max_mps3 >= 1e-3 (validate); q16: >= 6.5 LSB in cm"},
     {kPathImpl, "A::round_int(last_s / h)", 1, "h = sample spacing, a constant > 0"},
     {kPathImpl, "(s - s0) / ds_m", 1, "resampling runs only for a step ds_m > 0"},
     {kPathImpl, "c = A::turn(ux, uy, wx, wy) / arc", 1, "arc = m*h with m >= 2 (m < 2 skipped)"},
+    {kPathImpl, "/ n0;", 2, "n0 = (m + 1)^2 >= 1"},
+    {kPathImpl, "/ n1 - e", 2, "n1 = (m + 2)^2 >= 4"},
+    {kPathImpl, "(span - span0) / (span1 - span0)", 1,
+     "span1 > span >= span0: the loop stopped at m because span(m + 1) > span"},
     {kPathImpl, "Acc(c_.tau_k) / (Acc(c_.tau_k) + dt_i)", 1, "tau_k_s >= 0.1 (validate)"},
     {kPathImpl, "(s_m - at(0).s_m) / c_.h", 3, "h constant > 0"},
     {kPathImpl, "(s_m - back.s_m) / span", 2, "guarded: span > 1e-12 (q16: > 0)"},

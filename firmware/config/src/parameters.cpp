@@ -117,12 +117,15 @@ constexpr Param<TC> kPathParams[] = {
         "plan", "bare", {"bare", "horizon"},
         "speed plan: the bare law, or a receding horizon over the buffered lag"),
     real<&TC::core, &CoreConfig::path, &PathParams::lag_max_m>(
-        "lag_max_m", 0.075, {1e-4, 0.2}, "m",
+        "lag_max_m", 0.1, {1e-4, 0.2}, "m",
         "reference at most this far behind the operator along the path"),
     real<&TC::core, &CoreConfig::path, &PathParams::lag_max_s>(
-        "lag_max_s", 0.47, {1e-3, 2.0}, "s", "... and at most this much operator-motion time"),
+        "lag_max_s", 0.625, {1e-3, 2.0}, "s", "... and at most this much operator-motion time"),
     real<&TC::core, &CoreConfig::path, &PathParams::window_m>(
         "window_m", 0.01, {0.002, 0.05}, "m", "arc-length window of the path curvature"),
+    real<&TC::core, &CoreConfig::path, &PathParams::smoothing_s>(
+        "smoothing_s", 0.08, {0.0, 0.2}, "s",
+        "tremor smoothing of the operator's path: half-width in operator time; 0: off"),
     real<&TC::core, &CoreConfig::path, &PathParams::speed_max_mps>(
         "speed_max_mps", 0.3, {1e-3, 2.0}, "m/s",
         "tangential speed cap of the reference (the core also caps it at task.speed_max_mps)"),
@@ -171,8 +174,8 @@ constexpr std::string_view kPathRules[] = {
     "deadband_mps < input_limit_mps",
     "k_pos_per_s * dt_max_s < 1",
     "input_limit_mps * sqrt(2) * dt_max_s <= 0.1 m",
-    "lag_max_m + window_m + one tick of travel fit the path buffer (kPathBufferCapacity samples "
-    "0.5 mm apart)",
+    "lag_max_m + window_m + one tick of travel + twice the largest smoothing half-width fit the "
+    "path buffer (kPathBufferCapacity samples 0.5 mm apart)",
     "with shaping.arithmetic q16: jerk_max_mps3 <= 300, curvature_min_per_m >= 0.1, and the "
     "other bounds of control::validate_q16 (the shaper in Q16.16 centimetres)",
 };

@@ -502,6 +502,86 @@ TEST_CASE("a straight constant-speed stroke passes unchanged", "[path_shaping]")
   CHECK(worst_dir < 1e-9);
 }
 
+// Response of the path smoothing to a lateral wiggle of wavelength lambda along a straight
+// stroke: the triangle of half-width m (weights m+1-|j| over samples h apart) has the gain
+// (sin((m+1)kh/2) / ((m+1) sin(kh/2)))^2 at k = 2 pi/lambda; the shaper blends the triangles of
+// m and m+1 samples by the fractional part of its half-width.
+double triangle_gain(double half_width_samples, double lambda_m) {
+  const double h = ctl::kPathSampleSpacingM;
+  const double k = 2.0 * kPi / lambda_m;
+  const auto gain = [&](double m) {
+    const double g = std::sin((m + 1.0) * k * h / 2.0) / ((m + 1.0) * std::sin(k * h / 2.0));
+    return g * g;
+  };
+  const double m = std::floor(half_width_samples);
+  const double f = half_width_samples - m;
+  return (1.0 - f) * gain(m) + f * gain(m + 1.0);
+}
+
+TEST_CASE("the path smoothing removes a tremor from the reference's path as its kernel predicts",
+          "[path_shaping]") {
+  // A straight stroke along x at 0.16 m/s with a lateral tremor of 64 um (the study's tremor
+  // size) at 8, 10 and 12 Hz: the reference's lateral excursion, once steady, against the
+  // kernel's closed-form gain at that wavelength; with the smoothing off the tremor passes.
+  for (const double f_hz : {8.0, 10.0, 12.0}) {
+    for (const bool on : {true, false}) {
+      PathParams p;
+      if (!on) {
+        p.smoothing_s = 0.0;
+      }
+      PathShaper shaper(p);
+      const double a_m = 64e-6;
+      const double w = 2.0 * kPi * f_hz;
+      Vec2 cmd{0.0, 0.0};
+      double worst = 0.0;
+      for (int k = 0; k < static_cast<int>(4.0 / kDt); ++k) {
+        const double t0 = kDt * k;
+        const double vy = a_m * (std::sin(w * (t0 + kDt)) - std::sin(w * t0)) / kDt;
+        const PathOutput o = shaper.step(kSpeed, vy, cmd.x, cmd.y, kDt);
+        cmd.x += o.vx_mps * kDt;
+        cmd.y += o.vy_mps * kDt;
+        if (t0 >= 1.5) {  // the reference in the steady part (final samples)
+          worst = std::max(worst, std::abs(o.ref_y_m));
+        }
+      }
+      // Half-width: smoothing_s of travel each side (the tremor adds < 1e-3 to the arc speed).
+      const double expected =
+          on ? triangle_gain(p.smoothing_s * kSpeed / ctl::kPathSampleSpacingM, kSpeed / f_hz)
+             : 1.0;
+      INFO(f_hz << " Hz, smoothing " << (on ? "on" : "off") << ": lateral excursion " << worst / a_m
+                << " of the tremor, kernel gain " << expected);
+      CHECK(worst / a_m == Approx(expected).margin(0.02));
+    }
+  }
+}
+
+TEST_CASE("the path smoothing keeps a reversal's tip and both ends of a stroke", "[path_shaping]") {
+  // Out 50 mm along x, back at once (the stick through the reversal without a stop), then
+  // centred: the reference gets as close to the tip as without the smoothing (the kernel
+  // narrows where the path folds; the ticks sample the reference 1.3 mm apart either way), and
+  // the arm holds at the operator's end point.
+  std::vector<Vec2> v(static_cast<std::size_t>(0.05 / (kSpeed * kDt)), Vec2{kSpeed, 0.0});
+  v.resize(2 * v.size(), Vec2{-kSpeed, 0.0});
+  double tip[2] = {0.0, 0.0};
+  for (const bool on : {true, false}) {
+    PathParams p;
+    if (!on) {
+      p.smoothing_s = 0.0;
+    }
+    const Run r = run(v, p, static_cast<std::size_t>(2.0 / kDt));
+    for (const PathOutput& o : r.out) {
+      tip[on ? 0 : 1] = std::max(tip[on ? 0 : 1], o.ref_x_m);
+      CHECK(std::abs(o.ref_y_m) < 1e-12);  // on the operator's line
+    }
+    CHECK(std::hypot(r.cmd.back().x - r.op.back().x, r.cmd.back().y - r.op.back().y) < 1e-4);
+    CHECK((r.out.back().flags & ctl::kPathIdle) != 0u);
+  }
+  INFO("farthest point of the reference: smoothed " << tip[0] * 1e3 << " mm, unsmoothed "
+                                                    << tip[1] * 1e3 << " mm, the tip 50 mm");
+  CHECK(tip[0] >= tip[1] - 1e-4);
+  CHECK(tip[1] <= 0.05 + 1e-9);  // never beyond the operator's path
+}
+
 TEST_CASE("a centred stick finishes the buffered lag smoothly and holds", "[path_shaping]") {
   const PathParams p;
   for (const bool abrupt : {true, false}) {

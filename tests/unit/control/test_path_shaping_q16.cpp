@@ -63,6 +63,9 @@ PathParams core_params() {
   return p;
 }
 
+//! Per-sample bound of the reference speed along the path, Q16 against double [m/s].
+constexpr double kSpeedTol = 2e-3;
+
 // One pattern through both shapers, fed the same quantized input: the operator's velocity
 // K_v * stick in cm/s (Q16), the same commanded TCP (the Q16 shaper's ideal follower) and the
 // same dt (0.008 s in Q16: 524/65536 s). Also a second double shaper whose input is scaled by
@@ -70,6 +73,9 @@ PathParams core_params() {
 struct Comparison {
   double max_dv = 0.0;         // max |v_q16 - v_double| per axis [m/s]
   double max_dref = 0.0;       // max |ref_q16 - ref_double| per axis [m]
+  double max_dspeed = 0.0;     // max |speed_q16 - speed_double| along the path [m/s]
+  std::size_t speed_off = 0;   // samples with |speed_q16 - speed_double| > kSpeedTol (reported)
+  double max_dsigma = 0.0;     // max |sigma_q16 - sigma_double| [m]
   double max_dv_double = 0.0;  // max |v_double - v_double(1 + 1e-9)| per axis [m/s]
   std::size_t overflow = 0;    // ticks with kPathOverflow
   std::size_t over_lag = 0;    // Q16 ticks beyond the lag bounds (1 LSB of slack)
@@ -127,6 +133,10 @@ Comparison compare(const StudyPattern& pat, const PathParams& p) {
                          std::abs(cm_to_m(oq.vy_cmps) - od.vy_mps)});
     c.max_dref = std::max({c.max_dref, std::abs(cm_to_m(oq.ref_x_cm) - od.ref_x_m),
                            std::abs(cm_to_m(oq.ref_y_cm) - od.ref_y_m)});
+    const double dspeed = std::abs(cm_to_m(oq.speed_cmps) - od.speed_mps);
+    c.max_dspeed = std::max(c.max_dspeed, dspeed);
+    c.speed_off += dspeed > kSpeedTol ? 1u : 0u;
+    c.max_dsigma = std::max(c.max_dsigma, std::abs(cm_to_m(oq.sigma_cm) - od.sigma_m));
     c.max_dv_double = std::max(
         {c.max_dv_double, std::abs(o2.vx_mps - od.vx_mps), std::abs(o2.vy_mps - od.vy_mps)});
     if ((oq.flags & ctl::kPathOverflow) != 0u) {
@@ -307,15 +317,21 @@ TEST_CASE("Q16 path shaper matches the double one on the study patterns", "[path
   const std::vector<StudyPattern> patterns = study_patterns();
   REQUIRE(patterns.size() == 10u);
   const PathParams p = core_params();
-  // Quantization bound on every sample where the double law is well conditioned (a 1e-9
-  // relative change of its input moves its output by less than 1e-6 m/s): the steady operators.
-  constexpr double kOutTol = 2e-3;  // [m/s] per axis (measured at most 1.2e-3)
-  constexpr double kRefTol = 2e-4;  // [m] per axis (measured at most 1e-4)
+  // Where the double law is well conditioned (a 1e-9 relative change of its input moves its
+  // output by less than 1e-6 m/s): since its path is smoothed, every study pattern but the
+  // scribble, whose cusps start new strokes. There the Q16 shaper is held to: the reference
+  // speed along the path within one tick of the acceleration bound on every sample (within
+  // kSpeedTol on most; more only where a guard engages one tick apart in the two arithmetics);
+  // the arc position within 2.5 mm (its quantization error integrates: the lag has no restoring
+  // force between its bounds); the executed beta within 0.005.
+  constexpr double kSigmaTol = 2.5e-3;  // [m] (measured at most 2.0 mm)
   constexpr double kBetaTol = 0.005;
   std::size_t well_conditioned = 0;
   for (const StudyPattern& pat : patterns) {
     const Comparison c = compare(pat, p);
-    INFO(pat.id << ": max |dv| " << c.max_dv << " m/s, max |dref| " << c.max_dref
+    INFO(pat.id << ": max |dspeed| " << c.max_dspeed << " m/s (" << c.speed_off << " of "
+                << pat.stick.size() << " samples beyond " << kSpeedTol << "), max |dsigma| "
+                << c.max_dsigma << " m, max |dv| " << c.max_dv << " m/s, max |dref| " << c.max_dref
                 << " m; double vs double(1+1e-9) " << c.max_dv_double << " m/s; beta double "
                 << c.beta_double << " q16 " << c.beta_q16 << " double(1+1e-9) "
                 << c.beta_double_perturbed);
@@ -326,23 +342,20 @@ TEST_CASE("Q16 path shaper matches the double one on the study patterns", "[path
     REQUIRE(std::isfinite(c.beta_q16));
     if (c.max_dv_double < 1e-6) {
       ++well_conditioned;
-      CHECK(c.max_dv <= kOutTol);
-      CHECK(c.max_dref <= kRefTol);
+      CHECK(c.max_dspeed <= p.accel_max_mps2 * 0.008);
+      CHECK(c.max_dsigma <= kSigmaTol);
       CHECK(std::abs(c.beta_q16 - c.beta_double) <= kBetaTol);
     } else {
-      // The tremor patterns: the double law's jerk-limited speed tracker amplifies any change of
-      // its input to the size of its own chatter (docs/numerics.md), so no per-sample bound
-      // exists for either arithmetic; the executed beta must still agree as well as the double
-      // law agrees with itself (plus the quantization bound).
+      // Where it is not, no per-sample bound exists for either arithmetic; the executed beta
+      // must still agree as well as the double law agrees with itself (plus the bound above).
       CHECK(std::abs(c.beta_q16 - c.beta_double) <=
             std::abs(c.beta_double_perturbed - c.beta_double) + 2.0 * kBetaTol);
     }
     if (pat.id == "ellipse-1") {
       CHECK(c.max_dv_double < 1e-6);  // the must-show pattern is compared per sample
-      CHECK(std::abs(c.beta_q16 - c.beta_double) <= kBetaTol);
     }
   }
-  CHECK(well_conditioned >= 3u);
+  CHECK(well_conditioned >= 9u);
 }
 
 TEST_CASE("Q16 path shaper on fuzzed operator input: bounded, never ahead, no overflow",
