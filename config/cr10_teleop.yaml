@@ -36,8 +36,8 @@ shaping:
   input_limit: 1.5           # |vx|, |vy| beyond this: rejected, FAULT
 
 path:                        # mode path: the power law along the operator's own path (DESIGN 3b)
-  lag_max_m: 0.1             # reference at most this far behind the operator along the path [m]
-  lag_max_s: 0.625           # ... and at most this much operator-motion time behind [s]
+  lag_max_m: 0.075           # reference at most this far behind the operator along the path [m]
+  lag_max_s: 0.47            # ... and at most this much operator-motion time behind [s]
   window_m: 0.01             # arc-length window of the path curvature [m]
   smoothing_s: 0.08          # tremor smoothing of the path, half-width in operator time [s]
   accel_max_mps2: 3.0        # tangential acceleration of the reference [m/s^2]

@@ -696,18 +696,17 @@ auto BasicPathShaper<A>::step_impl(Num v_op_x_mps, Num v_op_y_mps, Num p_cmd_x_m
     out.flags |= kPathNotAhead;
   }
   // While the stick moves, the path's last samples are still open: a sample's smoothing is
-  // final once the operator has gone about smoothing_s past it, its curvature half a window
-  // later. The reference brakes against a wall that far behind the operator, plus half the
-  // window and 8 samples for the tracker's overshoot (so that C at the reference interpolates
-  // final samples); the wall moves with the point where the operator was smoothing_s ago. A soft
-  // wall: where it cannot hold, C is read from samples still open, which only costs accuracy. A
-  // centred stick closes the path.
+  // final once the operator has gone about smoothing_s past it. The reference brakes against a
+  // wall that far behind the operator, less the tracker's overshoot (the operator's speed times
+  // tau_v and two ticks); the wall moves with the point where the operator was smoothing_s
+  // ago. Soft: where it cannot hold, and within the last half window of the curvature (as
+  // without smoothing), C is read from samples still open, which only costs accuracy. No fixed
+  // distance: a slow, short correction moves the arm at once. A centred stick closes the path.
   if (moving) {
     Acc s_open = s_op_m_;
     Acc v_open = v_hat;
     if (!(Acc(c_.smooth_s) > 0) || time_wall(c_.smooth_s, s_open, v_open)) {
-      const Acc to_known =
-          s_open - Acc(static_cast<long long>(half_window_samples_ + 8)) * p.h - sigma;
+      const Acc to_known = s_open - v_hat * (Acc(p.tau_v) + 2 * dt) - sigma;
       const Acc cap_known = v_open + braking_speed(to_known);
       if (v_target > cap_known) {
         v_target = std::max<Acc>(cap_known, 0);

@@ -402,7 +402,8 @@ TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every
   // The Q16.16 path shaper (control/path_shaping_q16.hpp) in the tick, through app::run_session
   // as cr10-study runs the patterns. The control run shows how well the float law is
   // conditioned: float again with the position gain changed by 1e-9. Since the path is
-  // smoothed, every pattern but the scribble is well conditioned (beta moves by less than 1e-6);
+  // smoothed, 8 of the 10 patterns are well conditioned (beta moves by less than 1e-6; not the
+  // scribble, nor Ellipse 3, where the lag bound acts and its guards switch on different ticks);
   // there the executed beta of Q16 is within 0.005 of float on Ellipse 1 (the must-show) and
   // within 0.01 on the others (the quantization moves the reference along the path by up to
   // 2 mm over a session: the lag has no restoring force between its bounds). On the scribble the
@@ -465,7 +466,7 @@ TEST_CASE("arithmetic q16 in mode path matches float on the whole core for every
     CHECK(std::abs(db) <= bound);
   }
   if (CR10_SLOW_BUILD == 0) {
-    CHECK(well_conditioned >= 9u);
+    CHECK(well_conditioned >= 8u);
   }
 }
 

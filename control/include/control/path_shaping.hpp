@@ -91,11 +91,11 @@ struct PathParams {
   //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
   PathPlan plan = PathPlan::kBareLaw;
   //! Reference never more than this arc length behind the operator point [m], [1e-4, 0.2].
-  double lag_max_m = 0.1;
+  double lag_max_m = 0.075;
   //! ... nor more than this operator-motion time behind [s], [1e-3, 2]: the reference is at most
   //! where the operator was lag_max_s of stick motion ago. A centred stick stops that clock, so
   //! finishing the buffer after a stop is bounded by lag_max_m and the braking, not by this.
-  double lag_max_s = 0.625;
+  double lag_max_s = 0.47;
   //! Arc-length window of the curvature estimate [m], [4 * sample spacing, 0.05]: the turning angle
   //! between the chords over window/2 behind and ahead of a sample, divided by window/2 (exact on
   //! a circle). Smaller than the tightest study radius (7 mm, sine peaks) times 1.5.

@@ -117,10 +117,10 @@ constexpr Param<TC> kPathParams[] = {
         "plan", "bare", {"bare", "horizon"},
         "speed plan: the bare law, or a receding horizon over the buffered lag"),
     real<&TC::core, &CoreConfig::path, &PathParams::lag_max_m>(
-        "lag_max_m", 0.1, {1e-4, 0.2}, "m",
+        "lag_max_m", 0.075, {1e-4, 0.2}, "m",
         "reference at most this far behind the operator along the path"),
     real<&TC::core, &CoreConfig::path, &PathParams::lag_max_s>(
-        "lag_max_s", 0.625, {1e-3, 2.0}, "s", "... and at most this much operator-motion time"),
+        "lag_max_s", 0.47, {1e-3, 2.0}, "s", "... and at most this much operator-motion time"),
     real<&TC::core, &CoreConfig::path, &PathParams::window_m>(
         "window_m", 0.01, {0.002, 0.05}, "m", "arc-length window of the path curvature"),
     real<&TC::core, &CoreConfig::path, &PathParams::smoothing_s>(
