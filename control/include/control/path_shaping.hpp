@@ -79,13 +79,13 @@ enum PathFlag : std::uint32_t {
 //! Parameters of the path shaper. Defaults are the product defaults; validate() checks the ranges
 //! of the configuration's `path` table (docs/configuration.md), closed intervals.
 //!
-//! Lag defaults: 100 mm and 0.625 s (100 mm at the study's 0.16 m/s), chosen from the scripted
-//! study's lag sweep in docs/evaluation.md ("Mode path: lag against beta"), with the path
-//! smoothed and the reference planning within the arm's capability: the smallest bound past
-//! which the mean beta of the ten patterns gains less than 0.005 (-0.238 at 75 mm, -0.253 at
-//! 100, -0.257 at 150 and 200), with the path kept on all ten patterns and the completion time
-//! within lag_max_s + 0.1 s of direct's; the stop after a centred stick (at most the lag plus
-//! braking) stays short.
+//! Lag defaults: 75 mm and 0.47 s (75 mm at the study's 0.16 m/s), chosen from the two studies'
+//! lag sweeps in docs/evaluation.md ("Mode path: lag against beta"), with the path smoothed and
+//! the reference planning within the arm's capability: the scripted operators' mean beta gains
+//! little beyond (-0.239 at 75 mm, -0.253 at 100, -0.258 from 125 on; Ellipse 1 -0.316 from 75
+//! on), while the closed-loop operator, who watches the arm, pays for every millimetre (runs
+//! short of their target: 11 of 90 at 75 mm, 32 at 100); the path is kept on all ten patterns
+//! and the completion time within lag_max_s + 0.1 s of direct's.
 struct PathParams {
   //! Speed plan along the path. kBareLaw: measured closer to -1/3 than kHorizon at 50 mm/0.3 s
   //! on the ellipse, eight and sine (they tie from 75 mm), and simpler.
