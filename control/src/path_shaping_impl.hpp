@@ -302,7 +302,8 @@ void BasicPathShaper<A>::smooth_open() noexcept {
 
 template <class A>
 void BasicPathShaper<A>::update_curvatures() noexcept {
-  // Open estimates are the last half window of samples; recompute them with what is known.
+  // Open estimates are the samples whose chords end in a smoothed position still open (the last
+  // half window past the smoothing's open end); recompute them with what is known.
   const std::size_t m_full = half_window_samples_;
   const std::size_t last = count_ - 1;
   std::size_t first_open = count_;

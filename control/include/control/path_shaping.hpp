@@ -304,7 +304,7 @@ class BasicPathShaper {
     Num xs_m;  //!< smoothed position [m] (the reference's path), |.| as x_m
     Num ys_m;
     bool final;         //!< c13 computed with the full window
-    bool smooth_final;  //!< xs, ys computed with the full smoothing window
+    bool smooth_final;  //!< xs, ys final: no later sample changes them
   };
   //! The parameters in the arithmetic (cache_params), lengths in its unit.
   struct Cached {
