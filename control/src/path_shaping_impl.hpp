@@ -225,6 +225,16 @@ auto BasicPathShaper<A>::sample_c13(std::size_t i, Acc neutral) const noexcept -
 }
 
 template <class A>
+std::size_t BasicPathShaper<A>::oldest_open(bool Sample::*final_flag) const noexcept {
+  // The final samples are a prefix of the buffer: walk back over the open ones.
+  std::size_t i = count_;
+  while (i > 0 && !(at(i - 1).*final_flag)) {
+    --i;
+  }
+  return i;
+}
+
+template <class A>
 void BasicPathShaper<A>::smooth_open() noexcept {
   // Samples whose smoothing window is not complete yet, recomputed with what is known, oldest
   // first. The window of sample i is symmetric, +-m samples with triangular weights m+1-|j|
@@ -236,11 +246,7 @@ void BasicPathShaper<A>::smooth_open() noexcept {
   // samples are a prefix of the buffer.
   const std::size_t last = count_ - 1;
   const Acc span = 2 * Acc(c_.smooth_s);
-  std::size_t first_open = count_;
-  while (first_open > 0 && !at(first_open - 1).smooth_final) {
-    --first_open;
-  }
-  for (std::size_t i = first_open; i < count_; ++i) {
+  for (std::size_t i = oldest_open(&Sample::smooth_final); i < count_; ++i) {
     Sample& si = at(i);
     const std::size_t ahead = last - i;
     const std::size_t m_max = std::min({smooth_cap_samples_, i, ahead});
@@ -271,14 +277,21 @@ void BasicPathShaper<A>::smooth_open() noexcept {
     }
     // Triangle of half-width m: sum_j (m+1-j) d_j / (m+1)^2 with d_j the two offsets at +-j;
     // that of m+1 adds sum_{j<=m+1} d_j to the sum, over (m+2)^2.
+    // The two offsets at +-j from sample i, summed, per axis.
+    const auto offset_x = [&](std::size_t j) {
+      return (Acc(at(i - j).x_m) - si.x_m) + (Acc(at(i + j).x_m) - si.x_m);
+    };
+    const auto offset_y = [&](std::size_t j) {
+      return (Acc(at(i - j).y_m) - si.y_m) + (Acc(at(i + j).y_m) - si.y_m);
+    };
     Acc sx = 0;
     Acc sy = 0;
     Acc dx = 0;
     Acc dy = 0;
     for (std::size_t j = 1; j <= m; ++j) {
       const Acc w = Acc(static_cast<long long>(m + 1 - j));
-      const Acc ox = (Acc(at(i - j).x_m) - si.x_m) + (Acc(at(i + j).x_m) - si.x_m);
-      const Acc oy = (Acc(at(i - j).y_m) - si.y_m) + (Acc(at(i + j).y_m) - si.y_m);
+      const Acc ox = offset_x(j);
+      const Acc oy = offset_y(j);
       sx += w * ox;
       sy += w * oy;
       dx += ox;
@@ -288,9 +301,8 @@ void BasicPathShaper<A>::smooth_open() noexcept {
     Acc ex = sx / n0;
     Acc ey = sy / n0;
     if (frac > 0) {
-      const std::size_t j = m + 1;  // exists: m < m_max
-      dx += (Acc(at(i - j).x_m) - si.x_m) + (Acc(at(i + j).x_m) - si.x_m);
-      dy += (Acc(at(i - j).y_m) - si.y_m) + (Acc(at(i + j).y_m) - si.y_m);
+      dx += offset_x(m + 1);  // exists: m < m_max
+      dy += offset_y(m + 1);
       const Acc n1 = Acc(static_cast<long long>((m + 2) * (m + 2)));
       ex += frac * ((sx + dx) / n1 - ex);
       ey += frac * ((sy + dy) / n1 - ey);
@@ -306,11 +318,7 @@ void BasicPathShaper<A>::update_curvatures() noexcept {
   // half window past the smoothing's open end); recompute them with what is known.
   const std::size_t m_full = half_window_samples_;
   const std::size_t last = count_ - 1;
-  std::size_t first_open = count_;
-  while (first_open > 0 && !at(first_open - 1).final) {
-    --first_open;
-  }
-  for (std::size_t i = first_open; i < count_; ++i) {  // oldest first: the prefix rule
+  for (std::size_t i = oldest_open(&Sample::final); i < count_; ++i) {  // the prefix rule
     Sample& si = at(i);
     const std::size_t ahead = last - i;
     const std::size_t m = std::min({m_full, i, ahead});

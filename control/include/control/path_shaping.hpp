@@ -327,6 +327,8 @@ class BasicPathShaper {
   void push_sample(Num x_m, Num y_m, Num s_m, Num t_s) noexcept;
   void update_curvatures() noexcept;
   void smooth_open() noexcept;
+  //! Index of the oldest sample whose flag (smooth_final or final) is not set, count_ if none.
+  [[nodiscard]] std::size_t oldest_open(bool Sample::*final_flag) const noexcept;
   void rebase() noexcept;
   [[nodiscard]] const Sample& at(std::size_t i) const noexcept;  // i: 0 = oldest
   [[nodiscard]] Sample& at(std::size_t i) noexcept;
